@@ -1,0 +1,200 @@
+"""The two sliding-mode controllers of the paper, behind one interface.
+
+* :class:`Classical`, Slotine and Li, eq. (8): τ = M θ̈_r + C(θ, θ̇) θ̇_r + G + K_D s.
+* :class:`GVC`, the same in generalized velocity components, eqs. (9)-(10):
+  π = N u̇_r + C(θ, u) u_r + K_D s_u,  τ = Υ⁻ᵀ π + G.
+
+with θ̃ = θ_d − θ, θ̇_r = θ̇_d + Λ θ̃, θ̈_r = θ̈_d + Λ θ̃̇, s = θ̃̇ + Λ θ̃ and s_u = Υ⁻¹ s.
+
+The module-level functions are the laws written as in the paper, on dense matrices. The
+classes evaluate the same laws in the simulation's hot loop without forming C or Υ̇:
+
+* M a + C(θ, θ̇) w + G = rnea(θ, (θ̇+w)/2, a) − rnea₀(θ, (θ̇−w)/2, 0), where rnea₀ has no
+  gravity, because C(θ, θ̇) w is the polarization of the quadratic form C(θ, x) x
+  (Christoffel-consistent C);
+* Υ⁻ᵀ [N u̇_r + C(θ, u) u_r] = M θ̈_r + C(θ, θ̇) θ̇_r exactly (the Υ̇ terms cancel), so eq. (10)
+  is eq. (8) with the gain K_D replaced by Υ⁻ᵀ K_D Υ⁻¹ = F K_D Fᵀ (Remark 5).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import lapack
+
+from .dynamics import without_gravity
+from .gvc import ORDERINGS, Factorization, Ordering, coriolis, factor, quasi_kinetic_energy
+from .trajectory import Trajectory
+
+
+def diagonal_gain(value: float | np.ndarray, n: int, name: str) -> np.ndarray:
+    """A scalar or per-joint gain as a vector of n positive entries (the diagonal of K_D or Λ)."""
+    gain = np.array(value, dtype=float)
+    if gain.ndim == 0:
+        gain = np.full(n, float(gain))
+    if gain.shape != (n,):
+        raise ValueError(f"{name} has {gain.size} values for {n} joints; give one value or {n}")
+    if not np.all(np.isfinite(gain)) or np.any(gain <= 0):
+        raise ValueError(f"{name} must be positive and finite, got {gain.tolist()}")
+    return gain
+
+
+# --- the laws as written in the paper -------------------------------------------------------
+
+
+def reference(
+    e: np.ndarray, ev: np.ndarray, v_d: np.ndarray, a_d: np.ndarray, Lambda: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(θ̇_r, θ̈_r, s) = (θ̇_d + Λ θ̃, θ̈_d + Λ θ̃̇, θ̃̇ + Λ θ̃) for diagonal Λ (Section 3)."""
+    return v_d + Lambda * e, a_d + Lambda * ev, ev + Lambda * e
+
+
+def classical_law(
+    M: np.ndarray, C: np.ndarray, G: np.ndarray, v_r: np.ndarray, a_r: np.ndarray, s: np.ndarray, K_D: np.ndarray
+) -> np.ndarray:
+    """τ = M θ̈_r + C(θ, θ̇) θ̇_r + G + K_D s, eq. (8)."""
+    return M @ a_r + C @ v_r + G + K_D * s
+
+
+def gvc_law(
+    fac: Factorization,
+    M: np.ndarray,
+    C: np.ndarray,
+    G: np.ndarray,
+    v_r: np.ndarray,
+    a_r: np.ndarray,
+    s: np.ndarray,
+    K_D: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(τ, π) of the GVC law: u_r = Υ⁻¹ θ̇_r, u̇_r = Υ⁻¹(θ̈_r − Υ̇ u_r), s_u = Υ⁻¹ s (eq. 9),
+    π = N u̇_r + C(θ, u) u_r + K_D s_u (eq. 10), τ = Υ⁻ᵀ π + G (from eq. 6)."""
+    u_r = fac.Upsilon_inv @ v_r
+    u_r_dot = fac.Upsilon_inv @ (a_r - fac.Upsilon_dot @ u_r)
+    s_u = fac.Upsilon_inv @ s
+    pi = fac.N * u_r_dot + coriolis(M, C, fac.Upsilon, fac.Upsilon_dot) @ u_r + K_D * s_u
+    return fac.Upsilon_inv.T @ pi + G, pi
+
+
+# --- the controllers ------------------------------------------------------------------------
+
+
+class SlidingModeController:
+    """Common part of both controllers: the trajectory, the gains and a Pinocchio workspace.
+
+    ``torque(t, q, v)`` is the control law; ``diagnostics(q, v)`` the extra quantities the
+    simulator records at every step (none here).
+    """
+
+    name = "sliding-mode"
+
+    def __init__(
+        self, model: pin.Model, trajectory: Trajectory, kd: float | np.ndarray = 9.0, lam: float | np.ndarray = 12.0
+    ):
+        self.model = model
+        self.trajectory = trajectory
+        self.K_D = diagonal_gain(kd, model.nv, "K_D")
+        self.Lambda = diagonal_gain(lam, model.nv, "Lambda")
+        self.data = model.createData()
+        self._model0 = without_gravity(model)
+        self._data0 = self._model0.createData()
+        self._zero = np.zeros(model.nv)
+        self._euclidean = model.nq == model.nv
+
+    def tracking_errors(
+        self, t: float, q: np.ndarray, v: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(θ_d, θ̇_d, θ̈_d, θ̃, θ̃̇) at time t; θ̃ = θ_d ⊖ θ (pin.difference on manifolds)."""
+        q_d, v_d, a_d = self.trajectory(t)
+        e = q_d - q if self._euclidean else pin.difference(self.model, q, q_d)
+        return q_d, v_d, a_d, e, v_d - v
+
+    def _feedforward(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(M θ̈_r + C(θ, θ̇) θ̇_r + G, s) with two RNEA calls and no dense C."""
+        _, v_d, a_d, e, ev = self.tracking_errors(t, q, v)
+        Le = self.Lambda * e
+        v_r = v_d + Le
+        s = ev + Le
+        a_r = a_d + self.Lambda * ev
+        ff = pin.rnea(self.model, self.data, q, 0.5 * (v + v_r), a_r)
+        ff -= pin.rnea(self._model0, self._data0, q, 0.5 * (v - v_r), self._zero)
+        return ff, s
+
+    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def diagnostics(self, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray | float]:
+        return {}
+
+
+class Classical(SlidingModeController):
+    """Slotine-Li sliding mode, eq. (8): τ = M θ̈_r + C(θ, θ̇) θ̇_r + G + K_D s."""
+
+    name = "classical"
+
+    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        ff, s = self._feedforward(t, q, v)
+        ff += self.K_D * s
+        return ff
+
+
+class GVC(SlidingModeController):
+    """Sliding mode in generalized velocity components, eqs. (9)-(10): τ = Υ⁻ᵀ π + G.
+
+    Evaluated as eq. (8) with the gain Υ⁻ᵀ K_D Υ⁻¹ = F K_D Fᵀ (Remark 5), F the unit
+    triangular factor of M = F N Fᵀ: for the paper's ordering from the upper Cholesky factor
+    R of M (F = Rᵀ diag(R)⁻¹, N = diag(R)²), for ``jain-rodriguez`` from
+    ``pinocchio.cholesky.decompose``.
+    """
+
+    name = "gvc"
+
+    def __init__(
+        self,
+        model: pin.Model,
+        trajectory: Trajectory,
+        kd: float | np.ndarray = 9.0,
+        lam: float | np.ndarray = 12.0,
+        ordering: Ordering = "loduha-ravani",
+    ):
+        if ordering not in ORDERINGS:
+            raise ValueError(f"unknown ordering {ordering!r}; choose one of {', '.join(ORDERINGS)}")
+        super().__init__(model, trajectory, kd, lam)
+        self.ordering = ordering
+
+    def _feedback(self, q: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Υ⁻ᵀ K_D Υ⁻¹ s = F K_D Fᵀ s."""
+        M = pin.crba(self.model, self.data, q)
+        if self.ordering == "loduha-ravani":
+            R, info = lapack.dpotrf(M, lower=0)  # M = Rᵀ R, R upper
+            if info:
+                raise np.linalg.LinAlgError(f"M is not positive definite (pivot {info})")
+            r = R.diagonal()
+            return R.T @ ((self.K_D / (r * r)) * (R @ s))
+        pin.cholesky.decompose(self.model, self.data)
+        if not np.all(self.data.D > 0):
+            raise np.linalg.LinAlgError("M is not positive definite")
+        U = self.data.U
+        return U @ (self.K_D * (U.T @ s))
+
+    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        ff, s = self._feedforward(t, q, v)
+        ff += self._feedback(q, s)
+        return ff
+
+    def diagnostics(self, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray | float]:
+        """u = Υ⁻¹ θ̇ (eq. 3), the diagonal of N (eq. 4) and ‖Υ⁻¹‖₂ (Remark 3)."""
+        F, N = factor(pin.crba(self.model, self.data, q), self.ordering)
+        Upsilon_inv = F.T
+        return {"u": Upsilon_inv @ v, "N": N, "yinv_norm": float(np.linalg.norm(Upsilon_inv, 2))}
+
+
+__all__ = [
+    "GVC",
+    "Classical",
+    "SlidingModeController",
+    "classical_law",
+    "diagonal_gain",
+    "gvc_law",
+    "quasi_kinetic_energy",
+    "reference",
+]

@@ -1,0 +1,75 @@
+"""Desired joint trajectories t -> (θ_d, θ̇_d, θ̈_d).
+
+Any callable with that signature is a trajectory; :class:`Quintic` is the paper's
+fifth-order point-to-point motion (zero velocity and acceleration at both ends), held at the
+goal after ``t_f``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+Trajectory = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
+"""A desired motion: t -> (θ_d (nq), θ̇_d (nv), θ̈_d (nv))."""
+
+
+def quintic_blend(tau: float) -> tuple[float, float, float]:
+    """p(τ) = 10τ³ − 15τ⁴ + 6τ⁵ and its first two derivatives, for τ in [0, 1]."""
+    t2 = tau * tau
+    p = t2 * tau * (10.0 + tau * (-15.0 + 6.0 * tau))
+    dp = 30.0 * t2 * (1.0 + tau * (-2.0 + tau))
+    ddp = 60.0 * tau * (1.0 + tau * (-3.0 + 2.0 * tau))
+    return p, dp, ddp
+
+
+@dataclass(frozen=True)
+class Quintic:
+    """Quintic from ``q_start`` to ``q_goal`` in ``t_f`` seconds, then hold.
+
+    With a ``model`` whose configurations are not a vector space (continuous joints), the
+    motion runs along ``pin.difference(q_start, q_goal)`` and is mapped by ``pin.integrate``.
+    """
+
+    q_start: np.ndarray
+    q_goal: np.ndarray
+    t_f: float
+    model: pin.Model | None = field(default=None, repr=False, compare=False)
+    delta: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not self.t_f > 0:
+            raise ValueError(f"t_f must be positive, got {self.t_f}")
+        q0 = np.asarray(self.q_start, dtype=float)
+        q1 = np.asarray(self.q_goal, dtype=float)
+        if q0.shape != q1.shape:
+            raise ValueError(f"q_start has {q0.size} values and q_goal {q1.size}; give the same number")
+        euclidean = self.model is None or self.model.nq == self.model.nv
+        delta = q1 - q0 if euclidean else pin.difference(self.model, q0, q1)
+        object.__setattr__(self, "q_start", q0)
+        object.__setattr__(self, "q_goal", q1)
+        object.__setattr__(self, "delta", delta)
+        if euclidean:
+            object.__setattr__(self, "model", None)
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        tau = min(max(t / self.t_f, 0.0), 1.0)
+        p, dp, ddp = quintic_blend(tau)
+        if self.model is None:
+            q = self.q_start + p * self.delta
+        else:
+            q = pin.integrate(self.model, self.q_start, p * self.delta)
+        return q, (dp / self.t_f) * self.delta, (ddp / self.t_f**2) * self.delta
+
+    @property
+    def peak_velocity(self) -> np.ndarray:
+        """|θ̇_d| at t_f/2: 1.875 |Δθ| / t_f (5.89 rad/s for the paper's scenario)."""
+        return 1.875 * np.abs(self.delta) / self.t_f
+
+    @property
+    def peak_acceleration(self) -> np.ndarray:
+        """max |θ̈_d|: 10/√3 |Δθ| / t_f² (18.14 rad/s² for the paper's scenario)."""
+        return 10.0 / np.sqrt(3.0) * np.abs(self.delta) / self.t_f**2

@@ -1,0 +1,140 @@
+"""Closed-loop simulations: RK4's order, the Lyapunov identity (15), and the paper's stated results."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from gvc_pin import run, simulate
+from gvc_pin.controllers import GVC, Classical, SlidingModeController
+from gvc_pin.dynamics import without_gravity
+from gvc_pin.scenario import paper_scenario
+from gvc_pin.simulate import SimulationDiverged
+
+
+@pytest.fixture(scope="module")
+def paper_runs(yasukawa):
+    return run(yasukawa, paper_scenario())
+
+
+class ZeroTorque(SlidingModeController):
+    name = "zero"
+
+    def torque(self, t, q, v):
+        return np.zeros(self.model.nv)
+
+
+def test_result_layout(paper_runs):
+    for name, r in paper_runs.items():
+        assert r.controller == name
+        assert len(r.t) == 601 and r.t[0] == 0.0 and r.t[-1] == 3.0
+        np.testing.assert_allclose(np.diff(r.t), 0.005, rtol=1e-9)
+        for arr in (r.q, r.v, r.q_des, r.v_des, r.tau, r.e):
+            assert arr.shape == (601, 3)
+        np.testing.assert_allclose(r.e_norm, np.linalg.norm(r.q_des - r.q, axis=1), rtol=1e-14)
+        np.testing.assert_allclose(r.ev_norm, np.linalg.norm(r.v_des - r.v, axis=1), rtol=1e-14)
+    assert paper_runs["classical"].u is None
+    np.testing.assert_allclose(paper_runs["classical"].q[0], np.array(paper_scenario().start) + 0.2)
+
+
+def test_rk4_is_fourth_order(yasukawa):
+    """τ = 0 and no gravity: the energy drift of RK4 falls ~16x when h is halved."""
+    model = without_gravity(yasukawa.model)
+    ctrl = ZeroTorque(model, paper_scenario().trajectory())
+    q0, v0 = np.array([0.3, 1.0, -0.5]), np.array([2.0, -1.0, 1.5])
+    drift = []
+    for h in (0.02, 0.01, 0.005):
+        r = simulate(model, ctrl, q0, v0, duration=1.0, dt=h)
+        drift.append(abs(r.kinetic_energy[-1] - r.kinetic_energy[0]))
+    ratios = np.array(drift[:-1]) / np.array(drift[1:])
+    assert np.all((ratios > 14) & (ratios < 18)), ratios
+
+
+def _lyapunov_check(result, model, K_D, Lambda, gain):
+    """V = ½ sᵀ M s (= ½ s_uᵀ N s_u) has dV/dt = −sᵀ K s; dV/dt by central differences."""
+    data = model.createData()
+    s = (result.v_des - result.v) + Lambda * result.e
+    M = np.array([pin.crba(model, data, q) for q in result.q])
+    V = 0.5 * np.einsum("ti,tij,tj->t", s, M, s)
+    dV = np.gradient(V, result.t)
+    rate = -np.array([si @ gain(Mi) @ si for si, Mi in zip(s, M, strict=True)])
+    inner = slice(2, -2)
+    scale = np.abs(rate[inner]).max()
+    np.testing.assert_allclose(dV[inner], rate[inner], atol=2e-3 * scale)
+    return V
+
+
+def test_lyapunov_gvc_equation_15(yasukawa):
+    """Along a GVC run d/dt(½ s_uᵀ N s_u) = −s_uᵀ K_D s_u, with s_u = Υ⁻¹ s and N, Υ from a
+    Cholesky factorization computed here."""
+    sc = paper_scenario().with_(dt=0.001, duration=1.5)
+    model = yasukawa.model
+    q0, v0 = sc.initial_state(model)
+    r = simulate(model, GVC(model, sc.trajectory(), sc.kd, sc.lam), q0, v0, sc.duration, sc.dt)
+    K = np.diag(np.full(3, sc.kd))
+
+    def gain(M):
+        Lc = np.linalg.cholesky(M)
+        L = Lc / np.diag(Lc)  # M = L N Lᵀ, Υ = L⁻ᵀ, Υ⁻¹ = Lᵀ
+        return L @ K @ L.T
+
+    # ½ s_uᵀ N s_u evaluated through the recorded u-space quantities agrees with ½ sᵀ M s
+    s = (r.v_des - r.v) + sc.lam * r.e
+    data = model.createData()
+    for k in (0, 300, 1200):
+        Lc = np.linalg.cholesky(pin.crba(model, data, r.q[k]))
+        s_u = (Lc / np.diag(Lc)).T @ s[k]
+        assert 0.5 * s_u @ (r.N[k] * s_u) == pytest.approx(0.5 * s[k] @ pin.crba(model, data, r.q[k]) @ s[k])
+    V = _lyapunov_check(r, model, sc.kd, sc.lam, gain)
+    assert np.all(np.diff(V) <= 1e-12)
+
+
+def test_lyapunov_classical(yasukawa):
+    """Along a classical run d/dt(½ sᵀ M s) = −sᵀ K_D s (Slotine and Li)."""
+    sc = paper_scenario().with_(dt=0.001, duration=1.5)
+    model = yasukawa.model
+    q0, v0 = sc.initial_state(model)
+    r = simulate(model, Classical(model, sc.trajectory(), sc.kd, sc.lam), q0, v0, sc.duration, sc.dt)
+    V = _lyapunov_check(r, model, sc.kd, sc.lam, lambda M: np.diag(np.full(3, sc.kd)))
+    assert np.all(np.diff(V) <= 1e-12)
+
+
+def test_paper_results(paper_runs):
+    """Section 4: after some time the GVC errors tend to zero faster than the CL ones (Fig. 2d,
+    3a); kinetic energy is reduced faster with GVC after t_f (Fig. 4d); ‖Υ⁻¹‖₂ > 1 all the time
+    (Fig. 4a)."""
+    cl, gvc = paper_runs["classical"], paper_runs["gvc"]
+    late = cl.t >= 1.5
+    assert np.all(gvc.e_norm[late] < cl.e_norm[late])
+    assert np.all(gvc.kinetic_energy[late] < cl.kinetic_energy[late])
+    assert np.all(gvc.yinv_norm > 1)
+    # both converge: the error falls by orders of magnitude by t = 3 s
+    assert gvc.e_norm[-1] < 1e-2 * gvc.e_norm[0] and cl.e_norm[-1] < 1e-2 * cl.e_norm[0]
+
+
+def test_gvc_records_quasi_velocities(paper_runs, yasukawa):
+    """u = Υ⁻¹ θ̇ has u_N = θ̇_N (paper ordering), and Σ ½ N_k u_k² is the kinetic energy."""
+    gvc = paper_runs["gvc"]
+    np.testing.assert_array_equal(gvc.u[:, -1], gvc.v[:, -1])
+    np.testing.assert_allclose(gvc.quasi_kinetic_energy.sum(axis=1), gvc.kinetic_energy, rtol=1e-10, atol=1e-12)
+    data = yasukawa.model.createData()
+    np.testing.assert_allclose(gvc.N[:, 0], [pin.crba(yasukawa.model, data, q)[0, 0] for q in gvc.q], rtol=1e-13)
+
+
+def test_sampled_mode_holds_the_torque_and_differs_by_o_h(yasukawa):
+    sc = paper_scenario().with_(duration=1.0)
+    cont = run(yasukawa, sc)["gvc"]
+    samp = run(yasukawa, sc.with_(sampled=True))["gvc"]
+    assert samp.sampled and not cont.sampled
+    diff = np.abs(samp.q - cont.q).max()
+    assert 1e-6 < diff < 5e-2
+    # halving h roughly halves the gap (zero-order hold is first order)
+    cont2 = run(yasukawa, sc.with_(dt=0.0025))["gvc"]
+    samp2 = run(yasukawa, sc.with_(dt=0.0025, sampled=True))["gvc"]
+    ratio = diff / np.abs(samp2.q - cont2.q).max()
+    assert 1.5 < ratio < 2.6
+
+
+def test_divergence_names_time_and_joint(yasukawa):
+    sc = paper_scenario().with_(dt=0.2, kd=1e4, lam=1e3)
+    with pytest.raises(SimulationDiverged, match=r"diverged at t = .* in joint 'joint\d'"):
+        run(yasukawa, sc)

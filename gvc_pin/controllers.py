@@ -23,7 +23,7 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from .dynamics import without_gravity
-from .gvc import ORDERINGS, Factorization, Ordering, coriolis, factor, quasi_kinetic_energy
+from .gvc import ORDERINGS, Factorization, Ordering, coriolis, factor
 from .trajectory import Trajectory
 
 
@@ -81,14 +81,19 @@ def gvc_law(
 class SlidingModeController:
     """Common part of both controllers: the trajectory, the gains and a Pinocchio workspace.
 
-    ``torque(t, q, v)`` is the control law; ``diagnostics(q, v)`` the extra quantities the
-    simulator records at every step (none here).
+    ``torque(t, q, v)`` is the control law, the simulator's hot path. ``diagnostics(q, v)``
+    gives, for whole recorded runs (arrays with a leading time axis), the extra quantities the
+    controller's result records (none here).
     """
 
     name = "sliding-mode"
 
     def __init__(
-        self, model: pin.Model, trajectory: Trajectory, kd: float | np.ndarray = 9.0, lam: float | np.ndarray = 12.0
+        self,
+        model: pin.Model,
+        trajectory: Trajectory,
+        kd: float | np.ndarray = 9.0,
+        lam: float | np.ndarray = 12.0,
     ):
         self.model = model
         self.trajectory = trajectory
@@ -99,30 +104,40 @@ class SlidingModeController:
         self._data0 = self._model0.createData()
         self._zero = np.zeros(model.nv)
         self._euclidean = model.nq == model.nv
+        self._t_ref, self._ref = float("nan"), None
+
+    def _reference(self, t: float):
+        """trajectory(t), remembered for the next call (RK4 asks for each stage time twice)."""
+        if t != self._t_ref:
+            self._t_ref, self._ref = t, self.trajectory(t)
+        return self._ref
 
     def tracking_errors(
         self, t: float, q: np.ndarray, v: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(θ_d, θ̇_d, θ̈_d, θ̃, θ̃̇) at time t; θ̃ = θ_d ⊖ θ (pin.difference on manifolds)."""
-        q_d, v_d, a_d = self.trajectory(t)
+        q_d, v_d, a_d = self._reference(t)
         e = q_d - q if self._euclidean else pin.difference(self.model, q, q_d)
         return q_d, v_d, a_d, e, v_d - v
 
     def _feedforward(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(M θ̈_r + C(θ, θ̇) θ̇_r + G, s) with two RNEA calls and no dense C."""
-        _, v_d, a_d, e, ev = self.tracking_errors(t, q, v)
-        Le = self.Lambda * e
-        v_r = v_d + Le
-        s = ev + Le
+        """(M θ̈_r + C(θ, θ̇) θ̇_r + G, s) with two RNEA calls and no dense C.
+
+        With θ̇_r = θ̇ + s: C(θ, θ̇) θ̇_r is the polarization of the quadratic form c(x) = C(θ, x) x,
+        c(θ̇ + s/2) − c(s/2), so M θ̈_r + C θ̇_r + G = rnea(θ, θ̇ + s/2, θ̈_r) − rnea₀(θ, s/2, 0).
+        """
+        _, _, a_d, e, ev = self.tracking_errors(t, q, v)
+        s = ev + self.Lambda * e
         a_r = a_d + self.Lambda * ev
-        ff = pin.rnea(self.model, self.data, q, 0.5 * (v + v_r), a_r)
-        ff -= pin.rnea(self._model0, self._data0, q, 0.5 * (v - v_r), self._zero)
+        half_s = 0.5 * s
+        ff = pin.rnea(self.model, self.data, q, v + half_s, a_r)
+        ff -= pin.rnea(self._model0, self._data0, q, half_s, self._zero)
         return ff, s
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def diagnostics(self, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray | float]:
+    def diagnostics(self, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
         return {}
 
 
@@ -142,8 +157,8 @@ class GVC(SlidingModeController):
 
     Evaluated as eq. (8) with the gain Υ⁻ᵀ K_D Υ⁻¹ = F K_D Fᵀ (Remark 5), F the unit
     triangular factor of M = F N Fᵀ: for the paper's ordering from the upper Cholesky factor
-    R of M (F = Rᵀ diag(R)⁻¹, N = diag(R)²), for ``jain-rodriguez`` from
-    ``pinocchio.cholesky.decompose``.
+    R of M (F = Rᵀ diag(R)⁻¹, N = diag(R)², so F K_D Fᵀ = Rᵀ diag(K_D / N) R), for
+    ``jain-rodriguez`` from ``pinocchio.cholesky.decompose``.
     """
 
     name = "gvc"
@@ -162,15 +177,15 @@ class GVC(SlidingModeController):
         self.ordering = ordering
 
     def _feedback(self, q: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """Υ⁻ᵀ K_D Υ⁻¹ s = F K_D Fᵀ s."""
+        """Υ⁻ᵀ K_D Υ⁻¹ s = F K_D Fᵀ s (Remark 5)."""
         M = pin.crba(self.model, self.data, q)
         if self.ordering == "loduha-ravani":
             R, info = lapack.dpotrf(M, lower=0)  # M = Rᵀ R, R upper
             if info:
                 raise np.linalg.LinAlgError(f"M is not positive definite (pivot {info})")
             r = R.diagonal()
-            return R.T @ ((self.K_D / (r * r)) * (R @ s))
-        pin.cholesky.decompose(self.model, self.data)
+            return R.T @ (self.K_D / (r * r) * (R @ s))
+        pin.cholesky.decompose(self.model, self.data)  # M = U D Uᵀ, tree-sparse
         if not np.all(self.data.D > 0):
             raise np.linalg.LinAlgError("M is not positive definite")
         U = self.data.U
@@ -181,20 +196,13 @@ class GVC(SlidingModeController):
         ff += self._feedback(q, s)
         return ff
 
-    def diagnostics(self, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray | float]:
-        """u = Υ⁻¹ θ̇ (eq. 3), the diagonal of N (eq. 4) and ‖Υ⁻¹‖₂ (Remark 3)."""
-        F, N = factor(pin.crba(self.model, self.data, q), self.ordering)
-        Upsilon_inv = F.T
-        return {"u": Upsilon_inv @ v, "N": N, "yinv_norm": float(np.linalg.norm(Upsilon_inv, 2))}
-
-
-__all__ = [
-    "GVC",
-    "Classical",
-    "SlidingModeController",
-    "classical_law",
-    "diagonal_gain",
-    "gvc_law",
-    "quasi_kinetic_energy",
-    "reference",
-]
+    def diagnostics(self, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
+        """Along a run (rows of q and v): u = Υ⁻¹ θ̇ (eq. 3), the diagonal of N (eq. 4) and
+        ‖Υ⁻¹‖₂ (Remark 3), each factorization computed once per recorded step."""
+        M = np.array([pin.crba(self.model, self.data, qk) for qk in q])
+        F, N = factor(M, self.ordering)  # Υ⁻¹ = Fᵀ
+        return {
+            "u": np.einsum("kji,kj->ki", F, v),
+            "N": N,
+            "yinv_norm": np.linalg.norm(F, 2, axis=(-2, -1)),
+        }

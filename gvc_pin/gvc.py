@@ -37,15 +37,16 @@ def _lower(ordering: str) -> bool:
 def factor(M: np.ndarray, ordering: Ordering = "loduha-ravani") -> tuple[np.ndarray, np.ndarray]:
     """M = F diag(N) Fᵀ with F unit lower (``loduha-ravani``) or unit upper (``jain-rodriguez``).
 
+    ``M`` may be a stack of matrices (..., n, n); then F is (..., n, n) and N (..., n).
     Raises ``numpy.linalg.LinAlgError`` when M is not positive definite.
     """
     if _lower(ordering):
         C = np.linalg.cholesky(M)  # M = C Cᵀ, C lower
     else:
-        J = M[::-1, ::-1]  # reversal turns the upper factorization into a lower one
-        C = np.linalg.cholesky(J)[::-1, ::-1]  # M = C Cᵀ, C upper
-    d = np.diag(C).copy()
-    return C / d, d * d
+        J = M[..., ::-1, ::-1]  # reversal turns the upper factorization into a lower one
+        C = np.linalg.cholesky(J)[..., ::-1, ::-1]  # M = C Cᵀ, C upper
+    d = np.diagonal(C, axis1=-2, axis2=-1).copy()
+    return C / d[..., None, :], d * d
 
 
 def upsilon(F: np.ndarray, ordering: Ordering = "loduha-ravani") -> np.ndarray:

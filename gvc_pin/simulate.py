@@ -27,9 +27,7 @@ class Controller(Protocol):
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray: ...
 
-    def tracking_errors(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, ...]: ...
-
-    def diagnostics(self, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray | float]: ...
+    def diagnostics(self, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]: ...
 
 
 class SimulationDiverged(RuntimeError):
@@ -186,64 +184,65 @@ def simulate(
     if q.shape != (nq,) or v.shape != (nv,):
         raise ValueError(f"q0 needs {nq} values and v0 {nv}; got {q.size} and {v.size}")
     data = model.createData()
-    aba, integrate = pin.aba, pin.integrate
-    torque = controller.torque
-
-    rec = {
-        name: np.empty((n, size))
-        for name, size in (("q", nq), ("v", nv), ("q_des", nq), ("v_des", nv), ("tau", nv), ("e", nv))
-    }
-    e_norm, ev_norm, ke = np.empty(n), np.empty(n), np.empty(n)
-    diag: dict[str, np.ndarray] = {}
+    aba, integrate, torque = pin.aba, pin.integrate, controller.torque
+    Q, V, TAU = np.empty((n, nq)), np.empty((n, nv)), np.empty((n, nv))
 
     start = time.perf_counter()
-    for k in range(n):
-        tk = float(t[k])
-        try:
+    k, tk = 0, 0.0
+    try:
+        for k in range(n - 1):
+            tk, tn = float(t[k]), float(t[k + 1])
+            h = tn - tk
             tau = torque(tk, q, v)
-            q_d, v_d, _, e, ev = controller.tracking_errors(tk, q, v)
-            extra = controller.diagnostics(q, v)
-        except np.linalg.LinAlgError as exc:
-            raise SimulationDiverged(tk, _joint_of(model, int(np.argmax(np.abs(v)))), str(exc)) from None
-        rec["q"][k], rec["v"][k], rec["q_des"][k], rec["v_des"][k], rec["tau"][k], rec["e"][k] = q, v, q_d, v_d, tau, e
-        e_norm[k], ev_norm[k] = np.linalg.norm(e), np.linalg.norm(ev)
-        ke[k] = pin.computeKineticEnergy(model, data, q, v)
-        for name, value in extra.items():
-            if k == 0:
-                diag[name] = np.empty((n, *np.shape(value)))
-            diag[name][k] = value
-        if progress is not None:
-            progress(tk)
-        if k == n - 1:
-            break
+            Q[k], V[k], TAU[k] = q, v, tau
+            a1 = aba(model, data, q, v, tau)
+            q2, v2 = integrate(model, q, 0.5 * h * v), v + 0.5 * h * a1
+            a2 = aba(model, data, q2, v2, tau if sampled else torque(tk + 0.5 * h, q2, v2))
+            q3, v3 = integrate(model, q, 0.5 * h * v2), v + 0.5 * h * a2
+            a3 = aba(model, data, q3, v3, tau if sampled else torque(tk + 0.5 * h, q3, v3))
+            q4, v4 = integrate(model, q, h * v3), v + h * a3
+            a4 = aba(model, data, q4, v4, tau if sampled else torque(tn, q4, v4))
+            q = integrate(model, q, (h / 6.0) * (v + 2.0 * (v2 + v3) + v4))
+            v = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
+            if not np.isfinite(v @ v):
+                bad = int(np.argmax(np.where(np.isfinite(v), np.abs(v), np.inf)))
+                raise SimulationDiverged(tn, _joint_of(model, bad), "the state is no longer finite")
+            if progress is not None:
+                progress(tn)
+        k, tk = n - 1, float(t[-1])
+        Q[k], V[k], TAU[k] = q, v, torque(tk, q, v)
+    except np.linalg.LinAlgError as exc:
+        raise SimulationDiverged(tk, _joint_of(model, int(np.argmax(np.abs(v)))), str(exc)) from None
+    wall_time = time.perf_counter() - start
 
-        h = float(t[k + 1] - t[k])
-        a1 = aba(model, data, q, v, tau)
-        q2, v2 = integrate(model, q, 0.5 * h * v), v + 0.5 * h * a1
-        a2 = aba(model, data, q2, v2, tau if sampled else torque(tk + 0.5 * h, q2, v2))
-        q3, v3 = integrate(model, q, 0.5 * h * v2), v + 0.5 * h * a2
-        a3 = aba(model, data, q3, v3, tau if sampled else torque(tk + 0.5 * h, q3, v3))
-        q4, v4 = integrate(model, q, h * v3), v + h * a3
-        a4 = aba(model, data, q4, v4, tau if sampled else torque(tk + h, q4, v4))
-        q = integrate(model, q, (h / 6.0) * (v + 2.0 * (v2 + v3) + v4))
-        v = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
-        if not (np.all(np.isfinite(v)) and np.all(np.isfinite(q))):
-            bad = int(np.argmax(~np.isfinite(v))) if not np.all(np.isfinite(v)) else 0
-            raise SimulationDiverged(float(t[k + 1]), _joint_of(model, bad), "the state is no longer finite")
-
+    # everything else is a function of the recorded states, computed once per step
+    ref = [controller.trajectory(float(x)) for x in t]
+    q_des = np.array([r[0] for r in ref])
+    v_des = np.array([r[1] for r in ref])
+    if nq == nv:
+        e = q_des - Q
+    else:
+        e = np.array([pin.difference(model, a, b) for a, b in zip(Q, q_des, strict=True)])
+    ke = np.array([pin.computeKineticEnergy(model, data, a, b) for a, b in zip(Q, V, strict=True)])
+    extra = controller.diagnostics(Q, V)
     return SimulationResult(
         controller=controller.name,
         t=t,
-        **rec,
-        e_norm=e_norm,
-        ev_norm=ev_norm,
+        q=Q,
+        v=V,
+        q_des=q_des,
+        v_des=v_des,
+        tau=TAU,
+        e=e,
+        e_norm=np.linalg.norm(e, axis=1),
+        ev_norm=np.linalg.norm(v_des - V, axis=1),
         kinetic_energy=ke,
-        u=diag.get("u"),
-        N=diag.get("N"),
-        yinv_norm=diag.get("yinv_norm"),
+        u=extra.get("u"),
+        N=extra.get("N"),
+        yinv_norm=extra.get("yinv_norm"),
         dt=float(dt),
         sampled=sampled,
-        wall_time=time.perf_counter() - start,
+        wall_time=wall_time,
     )
 
 

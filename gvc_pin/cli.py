@@ -72,6 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="hold the torque over each RK4 step (default: controller at every stage)",
     )
     p.add_argument("--out", type=Path, default=Path("results"), help="output directory (default results/)")
+    p.add_argument("--bench", action="store_true", help="time the controllers, an RK4 step and raw Pinocchio calls")
     return p
 
 
@@ -154,6 +155,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         robot = load_robot(args.robot)
         scenario = configure(args, robot)
+        if args.bench:
+            from .bench import bench, format_bench
+
+            print(format_bench(robot, bench(robot, scenario)))
+            return 0
         chosen = CONTROLLERS if args.controller == "both" else (args.controller,)
         results = run(robot, scenario, chosen)
     except (RobotError, UsageError, ValueError, SimulationDiverged) as exc:

@@ -185,10 +185,9 @@ class GVC(SlidingModeController):
                 raise np.linalg.LinAlgError(f"M is not positive definite (pivot {info})")
             r = R.diagonal()
             return R.T @ (self.K_D / (r * r) * (R @ s))
-        pin.cholesky.decompose(self.model, self.data)  # M = U D Uᵀ, tree-sparse
-        if not np.all(self.data.D > 0):
+        U = pin.cholesky.decompose(self.model, self.data)  # M = U D Uᵀ, tree-sparse
+        if self.data.D.min() <= 0:
             raise np.linalg.LinAlgError("M is not positive definite")
-        U = self.data.U
         return U @ (self.K_D * (U.T @ s))
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:

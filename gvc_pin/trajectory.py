@@ -30,6 +30,8 @@ def quintic_blend(tau: float) -> tuple[float, float, float]:
 class Quintic:
     """Quintic from ``q_start`` to ``q_goal`` in ``t_f`` seconds, then hold.
 
+    The arrays returned are read-only (after t_f the same arrays every time).
+
     With a ``model`` whose configurations are not a vector space (continuous joints), the
     motion runs along ``pin.difference(q_start, q_goal)`` and is mapped by ``pin.integrate``.
     """
@@ -39,6 +41,7 @@ class Quintic:
     t_f: float
     model: pin.Model | None = field(default=None, repr=False, compare=False)
     delta: np.ndarray = field(init=False, repr=False, compare=False)
+    _hold: tuple[np.ndarray, np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not self.t_f > 0:
@@ -49,20 +52,26 @@ class Quintic:
             raise ValueError(f"q_start has {q0.size} values and q_goal {q1.size}; give the same number")
         euclidean = self.model is None or self.model.nq == self.model.nv
         delta = q1 - q0 if euclidean else pin.difference(self.model, q0, q1)
+        hold = (q1.copy(), np.zeros_like(delta), np.zeros_like(delta))
+        for a in (q0, q1, delta, *hold):
+            a.flags.writeable = False  # returned as they are: read-only
         object.__setattr__(self, "q_start", q0)
         object.__setattr__(self, "q_goal", q1)
         object.__setattr__(self, "delta", delta)
+        object.__setattr__(self, "_hold", hold)
         if euclidean:
             object.__setattr__(self, "model", None)
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        tau = min(max(t / self.t_f, 0.0), 1.0)
-        p, dp, ddp = quintic_blend(tau)
+        if t >= self.t_f:
+            return self._hold
+        p, dp, ddp = quintic_blend(max(t, 0.0) / self.t_f)
+        delta = self.delta
         if self.model is None:
-            q = self.q_start + p * self.delta
+            q = self.q_start + p * delta
         else:
-            q = pin.integrate(self.model, self.q_start, p * self.delta)
-        return q, (dp / self.t_f) * self.delta, (ddp / self.t_f**2) * self.delta
+            q = pin.integrate(self.model, self.q_start, p * delta)
+        return q, (dp / self.t_f) * delta, (ddp / (self.t_f * self.t_f)) * delta
 
     @property
     def peak_velocity(self) -> np.ndarray:

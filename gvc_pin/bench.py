@@ -1,0 +1,180 @@
+"""``gvc-sim ROBOT --bench``: what the simulation costs, against raw Pinocchio calls.
+
+Every figure is a median over repeats, in microseconds, measured in one process. The
+comparator of the whole run is :func:`naive_run`: the same job written the straightforward way,
+with crba + computeCoriolisMatrix + computeGeneralizedGravity + aba at every RK4 stage and
+numpy for the rest (the GVC law exactly as eqs. 9-10 write it, with the exact Υ̇).
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from .controllers import GVC, Classical
+from .robot import Robot
+from .scenario import Scenario, run
+
+RAW_CALLS = ("crba", "computeCoriolisMatrix", "computeGeneralizedGravity", "rnea", "aba", "cholesky.decompose")
+
+
+def median_us(fn: Callable[[], object], repeat: int = 7, min_time: float = 0.02) -> float:
+    """Median over ``repeat`` batches of the time of one call, in µs (batches of >= min_time s)."""
+    number, start = 1, time.perf_counter()
+    fn()
+    while time.perf_counter() - start < min_time:  # calibrate the batch size
+        number *= 2
+        start = time.perf_counter()
+        for _ in range(number):
+            fn()
+    samples = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        for _ in range(number):
+            fn()
+        samples.append((time.perf_counter() - start) / number)
+    return 1e6 * statistics.median(samples)
+
+
+def raw_calls(model: pin.Model, q: np.ndarray, v: np.ndarray) -> dict[str, float]:
+    """µs per call of the Pinocchio algorithms the controllers and the plant use."""
+    data = model.createData()
+    pin.crba(model, data, q)
+    return {
+        "crba": median_us(lambda: pin.crba(model, data, q)),
+        "computeCoriolisMatrix": median_us(lambda: pin.computeCoriolisMatrix(model, data, q, v)),
+        "computeGeneralizedGravity": median_us(lambda: pin.computeGeneralizedGravity(model, data, q)),
+        "rnea": median_us(lambda: pin.rnea(model, data, q, v, v)),
+        "aba": median_us(lambda: pin.aba(model, data, q, v, v)),
+        "cholesky.decompose": median_us(lambda: pin.cholesky.decompose(model, data)),
+    }
+
+
+def naive_run(model: pin.Model, scenario: Scenario) -> dict[str, float]:
+    """Both controllers the straightforward way; returns the wall time of each in s."""
+    trajectory = scenario.trajectory(model)
+    q0, v0 = scenario.initial_state(model)
+    nv = model.nv
+    kd = np.broadcast_to(np.asarray(scenario.kd, dtype=float), (nv,))
+    lam = np.broadcast_to(np.asarray(scenario.lam, dtype=float), (nv,))
+    data = model.createData()
+    t = np.arange(round(scenario.duration / scenario.dt) + 1) * scenario.dt
+    out = {}
+    for name in ("classical", "gvc"):
+
+        def torque(tk, q, v, name=name):
+            q_d, v_d, a_d = trajectory(tk)
+            e, ev = pin.difference(model, q, q_d), v_d - v
+            v_r, a_r, s = v_d + lam * e, a_d + lam * ev, ev + lam * e
+            M = pin.crba(model, data, q)
+            C = pin.computeCoriolisMatrix(model, data, q, v).copy()
+            G = pin.computeGeneralizedGravity(model, data, q).copy()
+            if name == "classical":  # eq. (8)
+                return M @ a_r + C @ v_r + G + kd * s, None
+            Lc = np.linalg.cholesky(M)  # M = L N Lᵀ, Υ = L⁻ᵀ
+            N = np.diag(Lc) ** 2
+            L = Lc / np.diag(Lc)
+            Y, Yinv = np.linalg.inv(L.T), L.T
+            X = Y.T @ (C + C.T) @ Y
+            L_dot = L @ np.tril(X, -1) / N
+            Y_dot = -Y @ L_dot.T @ Y
+            C_u = Y.T @ (M @ Y_dot + C @ Y)  # eq. (5)
+            u_r = Yinv @ v_r
+            u_r_dot = Yinv @ (a_r - Y_dot @ u_r)
+            pi = N * u_r_dot + C_u @ u_r + kd * (Yinv @ s)  # eq. (10)
+            return Yinv.T @ pi + G, (Yinv @ v, N, np.linalg.norm(Yinv, 2))
+
+        q, v, h = q0.copy(), v0.copy(), scenario.dt
+        rows = []
+        start = time.perf_counter()
+        for tk in t:
+            tau, extra = torque(tk, q, v)
+            rows.append((q, v, tau, pin.computeKineticEnergy(model, data, q, v), extra))
+            a1 = pin.aba(model, data, q, v, tau)
+            q2, v2 = pin.integrate(model, q, 0.5 * h * v), v + 0.5 * h * a1
+            a2 = pin.aba(model, data, q2, v2, torque(tk + 0.5 * h, q2, v2)[0])
+            q3, v3 = pin.integrate(model, q, 0.5 * h * v2), v + 0.5 * h * a2
+            a3 = pin.aba(model, data, q3, v3, torque(tk + 0.5 * h, q3, v3)[0])
+            q4, v4 = pin.integrate(model, q, h * v3), v + h * a3
+            a4 = pin.aba(model, data, q4, v4, torque(tk + h, q4, v4)[0])
+            q = pin.integrate(model, q, h / 6 * (v + 2 * v2 + 2 * v3 + v4))
+            v = v + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+        out[name] = time.perf_counter() - start
+    return out
+
+
+def bench(robot: Robot, scenario: Scenario) -> dict[str, dict[str, float]]:
+    """The table of ``gvc-sim --bench``: per-call costs (µs) and their ratios."""
+    model = robot.model
+    trajectory = scenario.trajectory(model)
+    q0, _ = scenario.initial_state(model)
+    q, v = q0, np.full(model.nv, 0.7)
+    raw = raw_calls(model, q, v)
+    controllers = {
+        "classical": Classical(model, trajectory, scenario.kd, scenario.lam),
+        "gvc (loduha-ravani)": GVC(model, trajectory, scenario.kd, scenario.lam, "loduha-ravani"),
+        "gvc (jain-rodriguez)": GVC(model, trajectory, scenario.kd, scenario.lam, "jain-rodriguez"),
+    }
+    ts = iter(np.linspace(0.0, scenario.t_f, 1 << 20))  # a new time at every call: no memo hits
+    per_call = {name: median_us(lambda c=c: c.torque(next(ts), q, v)) for name, c in controllers.items()}
+
+    steps = len(np.arange(round(scenario.duration / scenario.dt) + 1)) - 1
+    job = []
+    for _ in range(3):
+        start = time.perf_counter()
+        results = run(robot, scenario)
+        job.append(time.perf_counter() - start)
+    loop = {name: r.wall_time / steps * 1e6 for name, r in results.items()}
+    naive = statistics.median(sum(naive_run(model, scenario).values()) for _ in range(3))
+    ours = statistics.median(job)
+
+    as_written = raw["crba"] + raw["computeCoriolisMatrix"] + raw["computeGeneralizedGravity"]
+    made = {"classical": 2 * raw["rnea"], "gvc": 2 * raw["rnea"] + raw["crba"]}
+    ratios = {
+        "classical / (crba + Coriolis + gravity)": per_call["classical"] / as_written,
+        "classical / (2 rnea), the calls it makes": per_call["classical"] / made["classical"],
+        "gvc / (crba + Coriolis + gravity + decompose)": per_call["gvc (loduha-ravani)"]
+        / (as_written + raw["cholesky.decompose"]),
+        "gvc / (2 rnea + crba), the calls it makes": per_call["gvc (loduha-ravani)"] / made["gvc"],
+        "RK4 step gvc / (4 aba)": loop["gvc"] / (4 * raw["aba"]),
+        "gvc-sim run / naive loop, per simulated step": ours / naive,
+    }
+    return {
+        "raw Pinocchio call [µs]": raw,
+        "torque evaluation [µs]": per_call,
+        "RK4 step, controller at every stage [µs]": {f"{k}": x for k, x in loop.items()},
+        "per simulated step, both controllers, everything recorded [µs]": {
+            "gvc-sim run": ours / (2 * steps) * 1e6,
+            "naive loop": naive / (2 * steps) * 1e6,
+        },
+        "ratios": ratios,
+    }
+
+
+def format_bench(robot: Robot, table: dict[str, dict[str, float]]) -> str:
+    lines = [f"{robot.name}: nv = {robot.nv}, medians of repeated runs in one process"]
+    for section, rows in table.items():
+        lines.append(f"\n{section}")
+        for name, value in rows.items():
+            lines.append(f"  {name:<52}{value:>10.2f}{'x' if section == 'ratios' else ''}")
+    return "\n".join(lines)
+
+
+def chain_robot(n: int) -> Robot:
+    """A generated serial chain of n revolute joints (axes alternating z, y), 0.1 m, 1 kg links."""
+    model = pin.Model()
+    model.name = f"chain{n}"
+    parent = 0
+    for k in range(n):
+        joint = pin.JointModelRZ() if k % 2 == 0 else pin.JointModelRY()
+        placement = pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.1 if k else 0.0]))
+        parent = model.addJoint(parent, joint, placement, f"joint{k + 1}")
+        inertia = pin.Inertia(1.0, np.array([0.0, 0.0, 0.05]), np.diag([0.004, 0.004, 0.001]))
+        model.appendBodyToJoint(parent, inertia, pin.SE3.Identity())
+    model.gravity.linear = np.array([0.0, 0.0, -9.81])
+    geom = pin.GeometryModel()
+    return Robot(model.name, "generated", model, geom, geom, pin.neutral(model))

@@ -7,9 +7,10 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import YASUKAWA
 
 from gvc_pin.cli import main
+
+from conftest import YASUKAWA
 
 
 @pytest.fixture(scope="module")

@@ -3,12 +3,13 @@
 import xml.etree.ElementTree as ET
 
 import numpy as np
-import paper_arm
 import pinocchio as pin
 import pytest
-from conftest import YASUKAWA
 
 from gvc_pin.dynamics import gravity, mass_matrix
+
+import paper_arm
+from conftest import YASUKAWA
 
 
 @pytest.fixture(scope="module")

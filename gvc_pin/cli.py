@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
+import shlex
 import sys
+import time
+import unicodedata
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from .gvc import ORDERINGS
+from .results import read_summary, write_results
 from .robot import Robot, RobotError, load_robot
 from .scenario import CONTROLLERS, Scenario, default_scenario, run
 from .simulate import SimulationDiverged, SimulationResult
@@ -54,10 +57,17 @@ def build_parser() -> argparse.ArgumentParser:
         description="Track a quintic joint trajectory with the classical (eq. 8) and GVC (eqs. 9-10) "
         "sliding-mode controllers and compare them. Defaults reproduce Section 4 of the paper.",
     )
-    p.add_argument("robot", help="URDF file of a fixed-base arm, e.g. robots/yasukawa.urdf")
     p.add_argument(
-        "--controller", choices=(*CONTROLLERS, "both"), default="both", help="which controller(s) to run (default both)"
+        "robot", nargs="?", help="URDF file of a fixed-base arm, e.g. robots/yasukawa.urdf (optional with --from)"
     )
+    p.add_argument(
+        "--from",
+        dest="from_",
+        metavar="SUMMARY",
+        type=Path,
+        help="repeat the run recorded in DIR/summary.json; options given here override the file's",
+    )
+    p.add_argument("--controller", choices=(*CONTROLLERS, "both"), help="which controller(s) to run (default both)")
     p.add_argument("--kd", type=_numbers, help="K_D diagonal: one value or one per joint (default 9)")
     p.add_argument("--lambda", dest="lam", type=_numbers, help="Λ diagonal: one value or one per joint (default 12)")
     p.add_argument("--dt", type=_positive, help="RK4 step in s (default 0.005)")
@@ -67,11 +77,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--sampled",
-        action="store_true",
+        action=argparse.BooleanOptionalAction,
         default=None,
         help="hold the torque over each RK4 step (default: controller at every stage)",
     )
     p.add_argument("--out", type=Path, default=Path("results"), help="output directory (default results/)")
+    p.add_argument("--no-plots", action="store_true", help="do not write figure2-4")
+    p.add_argument(
+        "--format", choices=("png", "pdf", "svg"), default="png", help="file format of the figures (default png)"
+    )
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors and warnings")
     return p
 
 
@@ -85,10 +100,10 @@ def _gain(values: tuple[float, ...] | None, name: str, n: int) -> float | tuple[
     return values[0] if len(values) == 1 else values
 
 
-def configure(args: argparse.Namespace, robot: Robot) -> Scenario:
-    """The scenario of a command line: the robot's default with the options given."""
+def configure(args: argparse.Namespace, robot: Robot, base: Scenario | None = None) -> Scenario:
+    """The scenario of a command line: ``base`` (default: the robot's) with the options given."""
     n = robot.nv
-    return default_scenario(robot).with_(
+    return (base or default_scenario(robot)).with_(
         kd=_gain(args.kd, "kd", n),
         lam=_gain(args.lam, "lambda", n),
         dt=args.dt,
@@ -103,6 +118,8 @@ def summarize(results: dict[str, SimulationResult], scenario: Scenario) -> dict:
     out = {}
     for name, r in results.items():
         times = [t for t in REPORT_TIMES if t <= r.t[-1] + 1e-9]
+        if not times or times[-1] < r.t[-1] - 1e-9:
+            times.append(float(r.t[-1]))  # always report the end of the run
         row = {
             "at": {
                 f"{t:g}": {
@@ -121,54 +138,187 @@ def summarize(results: dict[str, SimulationResult], scenario: Scenario) -> dict:
     return out
 
 
+LABELS = {"classical": "CL (eq. 8)", "gvc": "GVC (eq. 10)"}
+QUANTITIES = (("e_norm", "‖θ̃‖", "rad"), ("ev_norm", "‖θ̃̇‖", "rad/s"), ("kinetic_energy", "K", "J"))
+
+
+def _width(text: str) -> int:
+    """Terminal columns of ``text`` (combining marks such as the tilde of θ̃ take none)."""
+    return sum(0 if unicodedata.combining(c) else 1 for c in text)
+
+
+def _pad(text: str, width: int, right: bool = False) -> str:
+    fill = " " * max(0, width - _width(text))
+    return fill + text if right else text + fill
+
+
 def format_table(summary: dict) -> str:
+    """The comparison table: one column per controller, ``*`` on the smaller (better) value of
+    each error and energy row, and the ratio CL/GVC when both ran."""
     names = list(summary)
-    lines = []
-    header = f"{'t [s]':>6} {'quantity':<18}" + "".join(f"{n:>16}" for n in names)
-    lines.append(header)
-    lines.append("-" * len(header))
-    times = list(summary[names[0]]["at"])
-    for t in times:
-        for key, label in (("e_norm", "‖θ̃‖ [rad]"), ("ev_norm", "‖θ̃̇‖ [rad/s]"), ("kinetic_energy", "K [J]")):
+    both = set(names) == set(CONTROLLERS)
+    rows: list[tuple[str, str, list[str], str]] = []  # (t, quantity, cells, ratio)
+    for t in summary[names[0]]["at"]:
+        for i, (key, symbol, unit) in enumerate(QUANTITIES):
             vals = [summary[n]["at"][t][key] for n in names]
-            best = int(np.argmin(vals)) if len(vals) > 1 else -1
-            cells = "".join(f"{v:>15.4e}{'*' if i == best else ' '}" for i, v in enumerate(vals))
-            lines.append(f"{t:>6} {label:<18}{cells}")
+            best = int(np.argmin(vals)) if len(vals) > 1 and len(set(vals)) > 1 else -1
+            cells = [f"{v:.4e}" + (" *" if j == best else "  ") for j, v in enumerate(vals)]
+            ratio = _ratio(summary, t, key) if both else ""
+            rows.append((f"{float(t):.1f}" if i == 0 else "", f"{symbol} [{unit}]", cells, ratio))
+        rows.append(("", "", [], ""))
     nv = len(summary[names[0]]["max_abs_tau"])
     for k in range(nv):
-        cells = "".join(f"{summary[n]['max_abs_tau'][k]:>15.2f} " for n in names)
-        lines.append(f"{'':>6} {f'max|τ_{k + 1}| [N m]':<18}{cells}")
-    for n in names:
-        if "min_yinv_norm" in summary[n]:
-            lines.append(
-                f"{'':>6} {'min ‖Υ⁻¹‖₂':<18}"
-                + "".join(f"{summary[m].get('min_yinv_norm', float('nan')):>15.4f} " for m in names)
+        cells = [f"{summary[n]['max_abs_tau'][k]:.2f}  " for n in names]
+        rows.append(("peak" if k == 0 else "", f"|τ_{k + 1}| [N m]", cells, ""))
+    if any("min_yinv_norm" in summary[n] for n in names):
+        cells = [f"{summary[n]['min_yinv_norm']:.4f}  " if "min_yinv_norm" in summary[n] else "—  " for n in names]
+        rows.append(("min", "‖Υ⁻¹‖₂ [-]", cells, ""))
+
+    header = ("t [s]", "quantity", [LABELS.get(n, n) + "  " for n in names], "CL/GVC" if both else "")
+    w_t, w_q = 5, max(_width(r[1]) for r in [*rows, header])
+    w_c = [max(_width(r[2][j]) for r in [*rows, header] if r[2]) for j in range(len(names))]
+
+    def line(t: str, q: str, cells: list[str], ratio: str) -> str:
+        parts = [_pad(t, w_t, right=True), _pad(q, w_q)]
+        parts += [_pad(c, w, right=True) for c, w in zip(cells or [""] * len(names), w_c, strict=True)]
+        if both:
+            parts.append(_pad(ratio, 6, right=True))
+        return "  ".join(parts).rstrip()
+
+    lines = [line(*header), line("-" * w_t, "-" * w_q, ["-" * w for w in w_c], "-" * 6 if both else "")]
+    lines += [line(*r) for r in rows]
+    if lines[-1] == "" or not lines[-1].strip():
+        lines.pop()
+    lines.append("* the smaller (better) value" + ("; CL/GVC > 1: GVC smaller" if both else ""))
+    return "\n".join(lines)
+
+
+def _ratio(summary: dict, t: str, key: str) -> str:
+    cl, gvc = summary["classical"]["at"][t][key], summary["gvc"]["at"][t][key]
+    return f"{cl / gvc:.2f}" if gvc > 0 else "—"
+
+
+class ProgressBar:
+    """A one-line progress bar on an interactive terminal for runs that take more than about a
+    second; nothing at all on a pipe or a file. ``bar(name)`` is the per-controller callback
+    factory :func:`gvc_pin.scenario.run` takes; :meth:`close` erases the line."""
+
+    def __init__(self, duration: float, controllers: Sequence[str], stream=None, min_total: float = 1.0):
+        self.stream = sys.stderr if stream is None else stream
+        self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.duration, self.controllers = duration, list(controllers)
+        self.min_total = min_total
+        self.start = time.perf_counter()
+        self._next = self.start + 0.2  # first look after 0.2 s, then redraw every 0.1 s
+        self.drawn = False
+
+    def __call__(self, name: str):
+        offset = self.controllers.index(name) * self.duration
+        total = self.duration * len(self.controllers)
+
+        def update(t: float) -> None:
+            now = time.perf_counter()
+            if not self.enabled or now < self._next:
+                return
+            self._next = now + 0.1
+            done = (offset + t) / total
+            elapsed = now - self.start
+            if not self.drawn and (done <= 0 or elapsed / done < self.min_total):
+                return  # the whole run will be quick: no bar
+            filled = int(30 * done)
+            eta = elapsed / done - elapsed if done > 0 else 0.0
+            self.stream.write(
+                f"\r{name:>9} [{'#' * filled}{'.' * (30 - filled)}] {100 * done:3.0f}%  "
+                f"t = {t:5.2f}/{self.duration:g} s  eta {eta:4.1f} s "
             )
-            break
-    lines.append("(* the smaller value)")
+            self.stream.flush()
+            self.drawn = True
+
+        return update
+
+    def close(self) -> None:
+        if self.drawn:
+            self.stream.write("\r" + " " * 78 + "\r")
+            self.stream.flush()
+            self.drawn = False
+
+
+def _describe(robot: Robot, scenario: Scenario, steps: int) -> str:
+    gains = f"K_D = {_fmt(scenario.kd)}, Λ = {_fmt(scenario.lam)}"
+    mode = "torque held over each step" if scenario.sampled else "controller at every RK4 stage"
+    return (
+        f"{robot.name} ({robot.source}): {robot.nv} joints; quintic in t_f = {scenario.t_f:g} s, start offset "
+        f"{_fmt(scenario.offset)} rad; {gains}\nRK4, {steps} steps of {scenario.dt:g} s ({mode}), "
+        f"GVC ordering {scenario.ordering}"
+    )
+
+
+def _fmt(value: float | tuple[float, ...]) -> str:
+    return f"{value:g}" if isinstance(value, int | float) else "(" + ", ".join(f"{x:g}" for x in value) + ")"
+
+
+def _written(paths: list[Path], out: Path, summary: Path | None) -> str:
+    lines = [f"wrote {out}{'/' if not str(out).endswith('/') else ''}"]
+    for p in paths:
+        what = {
+            ".csv": "every quantity at every step",
+            ".json": "configuration and numbers",
+        }.get(p.suffix, "the paper's " + p.stem.replace("figure", "Figure ") if p.stem.startswith("figure") else "")
+        lines.append(f"  {_pad(p.name, 14)} {what}")
+    if summary is not None:
+        lines.append(f"repeat with: gvc-sim --from {shlex.quote(str(summary))}")
     return "\n".join(lines)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
+    bar = None
     try:
-        robot = load_robot(args.robot)
-        scenario = configure(args, robot)
-        chosen = CONTROLLERS if args.controller == "both" else (args.controller,)
-        results = run(robot, scenario, chosen)
+        record = None if args.from_ is None else read_summary(args.from_)
+        if args.robot is None and record is None:
+            raise UsageError("give a ROBOT (a URDF file, e.g. robots/yasukawa.urdf) or --from DIR/summary.json")
+        robot = load_robot(args.robot or record.robot_path())
+        if record is not None:
+            for warning in record.warnings(check_robot=args.robot is None):
+                print(f"gvc-sim: warning: {warning}", file=sys.stderr)
+        scenario = configure(args, robot, None if record is None else record.scenario)
+        if args.controller is not None:
+            chosen = CONTROLLERS if args.controller == "both" else (args.controller,)
+        else:
+            chosen = CONTROLLERS if record is None else record.controllers
+        bar = None if args.quiet else ProgressBar(scenario.duration, chosen)
+        results = run(robot, scenario, chosen, progress=bar)
     except (RobotError, UsageError, ValueError, SimulationDiverged) as exc:
+        if bar is not None:
+            bar.close()
         print(f"gvc-sim: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        if bar is not None:
+            bar.close()
+        print("gvc-sim: interrupted", file=sys.stderr)
+        return 130
+    if bar is not None:
+        bar.close()
     summary = summarize(results, scenario)
-    args.out.mkdir(parents=True, exist_ok=True)
-    written = [r.to_csv(args.out / f"{name}.csv") for name, r in results.items()]
-    doc = {"robot": robot.source, "scenario": scenario.as_dict(), "controllers": list(results), "results": summary}
-    summary_path = args.out / "summary.json"
-    summary_path.write_text(json.dumps(doc, indent=2))
-    written.append(summary_path)
-    print(f"{robot.name}: {robot.nv} joints, {len(results[chosen[0]].t) - 1} RK4 steps of {scenario.dt} s")
-    print(format_table(summary))
-    print("wrote " + ", ".join(str(p) for p in written))
+    try:
+        written = write_results(args.out, robot, scenario, results, summary, command=shlex.join(["gvc-sim", *argv]))
+        if not args.no_plots:
+            from .plots import save_figures  # matplotlib is imported only when figures are made
+
+            written += save_figures(results, args.out, args.format, t_f=scenario.t_f, label=robot.name)
+    except OSError as exc:
+        print(
+            f"gvc-sim: error: cannot write to {args.out} ({exc.strerror or exc}); choose another --out", file=sys.stderr
+        )
+        return 2
+    if not args.quiet:
+        print(_describe(robot, scenario, len(results[chosen[0]].t) - 1))
+        print()
+        print(format_table(summary))
+        print()
+        print(_written(written, args.out, args.out / "summary.json"))
     return 0
 
 

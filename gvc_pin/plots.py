@@ -30,6 +30,8 @@ FORMATS = ("png", "pdf", "svg")
 FIGSIZE = (12.0, 9.0)
 """Inches; at DPI this is 1440 x 1080 pixels."""
 DPI = 120
+GRID = {"left": 0.065, "right": 0.985, "bottom": 0.06, "top": 0.915, "wspace": 0.2, "hspace": 0.3}
+"""Fixed margins (a layout engine would triple the drawing time; set one to restyle freely)."""
 GVC_STYLE = {"color": "C0", "linestyle": "-", "linewidth": 1.8}
 CL_STYLE = {"color": "C3", "linestyle": "--", "linewidth": 1.8}
 TF_STYLE = {"color": "0.45", "linestyle": ":", "linewidth": 1.2}
@@ -39,10 +41,10 @@ TF_STYLE = {"color": "0.45", "linestyle": ":", "linewidth": 1.2}
 
 
 def _new_figure(title: str) -> tuple[Figure, list[Axes]]:
-    fig = Figure(figsize=FIGSIZE, dpi=DPI, layout="constrained")
+    fig = Figure(figsize=FIGSIZE, dpi=DPI)
     FigureCanvasAgg(fig)
-    axes = fig.subplots(2, 2).ravel().tolist()
-    fig.suptitle(title, fontsize=14)
+    axes = fig.subplots(2, 2, gridspec_kw=GRID).ravel().tolist()
+    fig.suptitle(title, fontsize=14, y=0.985)
     return fig, axes
 
 

@@ -6,7 +6,7 @@ one or both controllers.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -47,6 +47,18 @@ class Scenario:
         d = asdict(self)
         d.pop("extras")
         return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Scenario:
+        """The scenario of :meth:`as_dict` (lists back to tuples); missing fields take their defaults."""
+        names = {f.name for f in fields(cls)} - {"extras"}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"unknown scenario field(s) {', '.join(unknown)}; known: {', '.join(sorted(names))}")
+        missing = sorted({"start", "goal"} - set(d))
+        if missing:
+            raise ValueError(f"the scenario lacks {', '.join(missing)}")
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
 
     def trajectory(self, model: pin.Model | None = None) -> Quintic:
         return Quintic(np.array(self.start), np.array(self.goal), self.t_f, model)

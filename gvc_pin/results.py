@@ -1,0 +1,198 @@
+"""Result files: the CSVs of a run and the ``summary.json`` that lets anyone repeat it exactly.
+
+A results directory written by ``gvc-sim ROBOT --out DIR`` (or :func:`write_results`) holds
+
+* ``classical.csv``, ``gvc.csv``: every recorded quantity at every step
+  (:meth:`SimulationResult.to_csv`, full double precision; read back by :func:`load_results`);
+* ``summary.json``: the full configuration (robot file as given, its absolute path and
+  SHA-256, the :class:`Scenario` fields, integrator mode, trajectory, package versions, the
+  command line) and the comparison numbers. :func:`read_summary` turns it back into a
+  :class:`RunRecord`; ``gvc-sim --from DIR/summary.json`` repeats the run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import platform
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from .robot import Robot
+from .scenario import CONTROLLERS, Scenario
+from .simulate import SimulationResult, read_csv
+
+SUMMARY = "summary.json"
+FORMAT = 1
+"""Version of the summary.json layout."""
+PACKAGES = ("gvc-pin", "pin", "numpy", "scipy", "matplotlib")
+
+
+def sha256(path: str | Path) -> str | None:
+    """SHA-256 of a file's bytes (hex), or ``None`` when ``path`` is not a file."""
+    p = Path(path)
+    if not p.is_file():
+        return None
+    return hashlib.sha256(p.read_bytes()).hexdigest()
+
+
+def versions() -> dict[str, str]:
+    """Installed versions of the packages a run depends on, and of Python."""
+    out = {}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    out["python"] = platform.python_version()
+    return out
+
+
+def configuration(robot: Robot, scenario: Scenario, controllers: tuple[str, ...] | list[str]) -> dict[str, Any]:
+    """Everything needed to repeat a run: the keys of summary.json other than ``results``."""
+    source = Path(robot.source)
+    return {
+        "format": FORMAT,
+        "robot": robot.source,
+        "robot_resolved": str(source.resolve()) if source.exists() else robot.source,
+        "robot_sha256": sha256(source),
+        "robot_name": robot.name,
+        "joints": robot.joint_names,
+        "scenario": scenario.as_dict(),
+        "controllers": list(controllers),
+        "trajectory": {
+            "kind": "quintic (zero velocity and acceleration at both ends), then hold",
+            "start": list(scenario.start),
+            "goal": list(scenario.goal),
+            "t_f": scenario.t_f,
+            "start_offset": scenario.offset if isinstance(scenario.offset, float) else list(scenario.offset),
+        },
+        "integrator": {
+            "method": "RK4, fixed step, Pinocchio ABA",
+            "dt": scenario.dt,
+            "duration": scenario.duration,
+            "controller": "held over each step (sampled)"
+            if scenario.sampled
+            else "evaluated at every RK4 stage (continuous)",
+        },
+        "versions": versions(),
+    }
+
+
+def write_results(
+    out_dir: str | Path,
+    robot: Robot,
+    scenario: Scenario,
+    results: Mapping[str, SimulationResult],
+    summary: Mapping[str, Any] | None = None,
+    command: str | None = None,
+) -> list[Path]:
+    """Write ``<controller>.csv`` for each result and ``summary.json``; returns the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = [r.to_csv(out / f"{name}.csv") for name, r in results.items()]
+    doc = configuration(robot, scenario, tuple(results))
+    if command is not None:
+        doc["command"] = command
+    doc["results"] = dict(summary or {})
+    path = out / SUMMARY
+    path.write_text(json.dumps(doc, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
+    return [*written, path]
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """A summary.json read back: the configuration of a run and its numbers."""
+
+    path: Path
+    robot: str
+    robot_resolved: str | None
+    robot_sha256: str | None
+    scenario: Scenario
+    controllers: tuple[str, ...]
+    versions: dict[str, str] = field(default_factory=dict)
+    doc: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    def robot_path(self) -> str:
+        """The robot file: as given if it exists from here, else the recorded absolute path."""
+        if Path(self.robot).exists() or not self.robot_resolved or not Path(self.robot_resolved).exists():
+            return self.robot
+        return self.robot_resolved
+
+    def warnings(self, check_robot: bool = True) -> list[str]:
+        """What may make a repeat differ: a changed robot file, other package versions."""
+        out = []
+        robot_file = self.robot_path()
+        digest = sha256(robot_file) if check_robot else None
+        if self.robot_sha256 and digest and digest != self.robot_sha256:
+            out.append(f"{robot_file} has changed since the run (its SHA-256 differs); results may differ")
+        now = versions()
+        changed = [f"{k} {v} (now {now[k]})" for k, v in self.versions.items() if k in now and now[k] != v]
+        if changed:
+            out.append("the run used " + ", ".join(changed) + "; numbers may differ in the last digits")
+        return out
+
+
+def read_summary(path: str | Path) -> RunRecord:
+    """Read a summary.json written by :func:`write_results` (or a results directory holding one).
+
+    Raises ``ValueError`` with a one-line message when the file is missing or malformed.
+    """
+    p = Path(path)
+    if p.is_dir():
+        p = p / SUMMARY
+    if not p.is_file():
+        raise ValueError(f"{p}: no such file; give the summary.json of a gvc-sim run")
+    try:
+        doc = json.loads(p.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{p}: not valid JSON ({exc}); give the summary.json of a gvc-sim run") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("scenario"), dict) or not isinstance(doc.get("robot"), str):
+        raise ValueError(f"{p}: lacks 'robot' or 'scenario'; give the summary.json of a gvc-sim run")
+    try:
+        scenario = Scenario.from_dict(doc["scenario"])
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{p}: bad scenario: {exc}") from None
+    controllers = tuple(doc.get("controllers") or CONTROLLERS)
+    bad = [c for c in controllers if c not in CONTROLLERS]
+    if bad:
+        raise ValueError(f"{p}: unknown controller(s) {', '.join(map(str, bad))}; known: {', '.join(CONTROLLERS)}")
+    return RunRecord(
+        path=p,
+        robot=doc["robot"],
+        robot_resolved=doc.get("robot_resolved"),
+        robot_sha256=doc.get("robot_sha256"),
+        scenario=scenario,
+        controllers=controllers,
+        versions=dict(doc.get("versions") or {}),
+        doc=doc,
+    )
+
+
+def load_results(out_dir: str | Path) -> dict[str, SimulationResult]:
+    """The results of a results directory, by controller, read back from its CSVs."""
+    out = Path(out_dir)
+    summary = out / SUMMARY
+    record = read_summary(summary) if summary.is_file() else None
+    names = record.controllers if record else CONTROLLERS
+    found = {name: read_csv(out / f"{name}.csv", controller=name) for name in names if (out / f"{name}.csv").is_file()}
+    if not found:
+        raise ValueError(f"{out}: no classical.csv or gvc.csv; give a directory written by gvc-sim --out")
+    if record is not None:  # the CSVs do not hold the integrator settings; the summary does
+        found = {k: replace(r, dt=record.scenario.dt, sampled=record.scenario.sampled) for k, r in found.items()}
+    return found
+
+
+__all__ = [
+    "SUMMARY",
+    "RunRecord",
+    "configuration",
+    "load_results",
+    "read_summary",
+    "sha256",
+    "versions",
+    "write_results",
+]

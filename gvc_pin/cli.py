@@ -189,7 +189,8 @@ def format_table(summary: dict) -> str:
     lines += [line(*r) for r in rows]
     if lines[-1] == "" or not lines[-1].strip():
         lines.pop()
-    lines.append("* the smaller (better) value" + ("; CL/GVC > 1: GVC smaller" if both else ""))
+    if len(names) > 1:
+        lines.append("* the smaller (better) value" + ("; CL/GVC > 1: GVC smaller" if both else ""))
     return "\n".join(lines)
 
 

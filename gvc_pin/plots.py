@@ -23,6 +23,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter
 
 from .simulate import SimulationResult
 
@@ -80,6 +81,7 @@ def _time_axes(ax: Axes, title: str, ylabel: str, t_f: float | None, log: bool =
     ax.set_ylabel(ylabel)
     if log:
         ax.set_yscale("log")
+        ax.yaxis.set_minor_formatter(NullFormatter())  # decades only: labels stay short
     ax.grid(True, which="major", alpha=0.3)
     _mark_t_f(ax, t_f)
 
@@ -202,7 +204,8 @@ def figure3(
     )
     _both(a, gvc, classical, "ev_norm", r"$\|\dot{\tilde\theta}\|$", log=True)
 
-    _time_axes(b, "(b) joint torques, GVC (solid) and CL (dashed, thin)", r"$\tau_k$ [N m]", t_f)
+    which = {(True, True): "GVC (solid) and CL (dashed, thin)", (True, False): "GVC", (False, True): "CL"}
+    _time_axes(b, f"(b) joint torques, {which[gvc is not None, classical is not None]}", r"$\tau_k$ [N m]", t_f)
     if gvc is not None:
         _joint_series(b, gvc.t, gvc.tau, r"\tau_{{{k}}}", {"linewidth": 1.6})
     if classical is not None:

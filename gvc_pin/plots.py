@@ -169,7 +169,7 @@ def figure2(
             continue
         _time_axes(ax, name, r"$\tilde\theta_k = \theta_{d,k} - \theta_k$ [rad]", t_f)
         _joint_series(ax, r.t, r.e, r"\tilde\theta_{{{k}}}")
-        ax.axhline(0.0, color="0.6", linewidth=0.8)
+        ax.axhline(0.0, color="0.6", linewidth=0.8, gid="zero")
         _legend(ax, n)
     if gvc is not None and classical is not None:
         b.sharey(c)
@@ -212,8 +212,8 @@ def figure3(
         style = {"linestyle": "--", "linewidth": 0.9} if gvc is not None else {"linestyle": "--"}
         _joint_series(b, classical.t, classical.tau, r"\tau_{{{k}}}^{{CL}}", style, label=gvc is None)
     if gvc is not None and classical is not None:
-        b.plot([], [], color="0.3", linewidth=1.6, label="GVC")
-        b.plot([], [], color="0.3", linestyle="--", linewidth=0.9, label="CL")
+        b.plot([], [], color="0.3", linewidth=1.6, label="GVC", gid="legend")
+        b.plot([], [], color="0.3", linestyle="--", linewidth=0.9, label="CL", gid="legend")
     _legend(b, n + 2)
 
     if gvc is None or gvc.u is None:
@@ -275,7 +275,7 @@ def figure4(
             if i_f is not None:
                 b.plot(r.e[i_f, k], y[i_f, k], "o", color=_color(k), markersize=4, gid="t_f")
     if t_f is not None:
-        b.plot([], [], "o", color="0.3", markersize=4, label=r"at $t_f$")
+        b.plot([], [], "o", color="0.3", markersize=4, label=r"at $t_f$", gid="legend")
     _legend(b, 2 * n)
 
     if has_gvc:

@@ -204,13 +204,15 @@ class ProgressBar:
     second; nothing at all on a pipe or a file. ``bar(name)`` is the per-controller callback
     factory :func:`gvc_pin.scenario.run` takes; :meth:`close` erases the line."""
 
-    def __init__(self, duration: float, controllers: Sequence[str], stream=None, min_total: float = 1.0):
+    def __init__(
+        self, duration: float, controllers: Sequence[str], stream=None, min_total: float = 1.0, first: float = 0.2
+    ):
         self.stream = sys.stderr if stream is None else stream
         self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
         self.duration, self.controllers = duration, list(controllers)
         self.min_total = min_total
         self.start = time.perf_counter()
-        self._next = self.start + 0.2  # first look after 0.2 s, then redraw every 0.1 s
+        self._next = self.start + first  # first look after ``first`` s, then redraw every 0.1 s
         self.drawn = False
 
     def __call__(self, name: str):
@@ -284,6 +286,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             for warning in record.warnings(check_robot=args.robot is None):
                 print(f"gvc-sim: warning: {warning}", file=sys.stderr)
         scenario = configure(args, robot, None if record is None else record.scenario)
+        if record is not None and len(scenario.start) != robot.nq:
+            raise UsageError(
+                f"{record.path} is a run of a robot with {len(scenario.start)} coordinates and {robot.source} has "
+                f"{robot.nq}; leave out ROBOT to use the run's own robot"
+            )
         if args.controller is not None:
             chosen = CONTROLLERS if args.controller == "both" else (args.controller,)
         else:

@@ -8,6 +8,8 @@ import io
 import json
 import re
 import shutil
+import subprocess
+import sys
 import unicodedata
 from dataclasses import fields
 from pathlib import Path
@@ -237,3 +239,15 @@ def test_figures_are_written_by_default_and_skipped_with_no_plots(tmp_path):
     assert sorted(p.name for p in (tmp_path / "a").glob("figure*")) == ["figure2.svg", "figure3.svg", "figure4.svg"]
     assert gvc_sim(URDF, "--duration", "0.2", "--out", tmp_path / "b", "--no-plots", "-q") == 0
     assert list((tmp_path / "b").glob("figure*")) == []
+
+
+def test_reproduce_paper_example_runs(tmp_path):
+    example = URDF.parents[1] / "examples" / "reproduce_paper.py"
+    done = subprocess.run([sys.executable, str(example), str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "min ‖Υ⁻¹‖₂ = 1.00" in done.stdout and "K_GVC < K_CL for all t >= 1.5 s: True" in done.stdout
+    names = {p.name for p in tmp_path.iterdir()}
+    assert {"gvc.csv", "classical.csv", "summary.json", "figure2.png", "figure3.png", "figure4.png"} <= names
+    # the API run is the command line's run: same numbers
+    assert gvc_sim("--from", tmp_path / "summary.json", "--out", tmp_path / "cli", "--no-plots", "-q") == 0
+    assert (tmp_path / "cli" / "gvc.csv").read_bytes() == (tmp_path / "gvc.csv").read_bytes()

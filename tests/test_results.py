@@ -251,3 +251,11 @@ def test_reproduce_paper_example_runs(tmp_path):
     # the API run is the command line's run: same numbers
     assert gvc_sim("--from", tmp_path / "summary.json", "--out", tmp_path / "cli", "--no-plots", "-q") == 0
     assert (tmp_path / "cli" / "gvc.csv").read_bytes() == (tmp_path / "gvc.csv").read_bytes()
+
+
+def test_unwritable_out_is_one_line_and_exit_2(tmp_path, capsys):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    assert gvc_sim(URDF, "--duration", "0.1", "--out", blocker / "sub", "--no-plots", "-q") == 2
+    err = capsys.readouterr().err
+    assert err.startswith("gvc-sim: error: cannot write to") and err.count("\n") == 1

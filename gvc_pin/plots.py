@@ -12,6 +12,11 @@ work headless and leave no global state. :func:`save_figures` writes all three.
 
 Line styles follow the paper: joint k has colour Ck in every panel; the classical controller
 (CL) is dashed, the GVC one solid. The end of the motion t_f is a dotted vertical line.
+Artists that are not data carry a ``gid``: ``"t_f"`` (the t_f marks), ``"one"`` (the line 1 of
+4(a)), ``"zero"``, ``"legend"`` (legend-only entries) and ``"missing"`` (the note in a panel whose
+controller was not run). On log axes, values <= 0 (K and ‖θ̃̇‖ at rest, t = 0) are NaN, not drawn.
+
+Not imported by ``import gvc_pin`` (matplotlib takes a while to import): ``from gvc_pin import plots``.
 """
 
 from __future__ import annotations

@@ -164,7 +164,7 @@ def format_table(summary: dict) -> str:
             best = int(np.argmin(vals)) if len(vals) > 1 and len(set(vals)) > 1 else -1
             cells = [f"{v:.4e}" + (" *" if j == best else "  ") for j, v in enumerate(vals)]
             ratio = _ratio(summary, t, key) if both else ""
-            rows.append((f"{float(t):.1f}" if i == 0 else "", f"{symbol} [{unit}]", cells, ratio))
+            rows.append((_time(float(t)) if i == 0 else "", f"{symbol} [{unit}]", cells, ratio))
         rows.append(("", "", [], ""))
     nv = len(summary[names[0]]["max_abs_tau"])
     for k in range(nv):
@@ -192,6 +192,10 @@ def format_table(summary: dict) -> str:
     if len(names) > 1:
         lines.append("* the smaller (better) value" + ("; CL/GVC > 1: GVC smaller" if both else ""))
     return "\n".join(lines)
+
+
+def _time(t: float) -> str:
+    return f"{t:.1f}" if round(t, 1) == t else f"{t:g}"
 
 
 def _ratio(summary: dict, t: str, key: str) -> str:

@@ -65,12 +65,18 @@ def _positive(y: np.ndarray) -> np.ndarray:
 
 
 def infer_t_f(result: SimulationResult) -> float | None:
-    """The end of the motion: the first recorded time after the last nonzero desired velocity."""
+    """The end of the motion: the first recorded time after the last nonzero desired velocity
+    (``None`` when the desired motion never stops within the run)."""
     moving = np.flatnonzero(np.any(result.v_des != 0, axis=1))
-    if moving.size == 0:
-        return None
-    k = min(int(moving[-1]) + 1, len(result.t) - 1)
-    return float(result.t[k])
+    if moving.size == 0 or moving[-1] == len(result.t) - 1:
+        return None  # no motion, or still moving at the end of the run
+    return float(result.t[moving[-1] + 1])
+
+
+def _end_of_motion(result: SimulationResult, t_f: float | None) -> float | None:
+    """t_f as given (or inferred), or ``None`` when the run ends before it: nothing to mark."""
+    t_f = infer_t_f(result) if t_f is None else float(t_f)
+    return t_f if t_f is not None and t_f <= result.t[-1] + 1e-12 else None
 
 
 def _mark_t_f(ax: Axes, t_f: float | None) -> None:
@@ -150,7 +156,7 @@ def figure2(
     ``t_f`` (end of the motion) defaults to :func:`infer_t_f`; ``label`` is added to the title.
     """
     ref = _first(gvc, classical)
-    t_f = infer_t_f(ref) if t_f is None else t_f
+    t_f = _end_of_motion(ref, t_f)
     fig, (a, b, c, d) = _new_figure(_title(2, "trajectories and joint position errors", label))
     n = ref.q_des.shape[1]
 
@@ -196,7 +202,7 @@ def figure3(
     CL (dashed, thin); (c) quasi-velocities u_k = (Υ⁻¹ θ̇)_k of the GVC run (eq. 3) with its joint
     velocities θ̇_k dotted; (d) the elements N_k of N = Υᵀ M Υ (eq. 4)."""
     ref = _first(gvc, classical)
-    t_f = infer_t_f(ref) if t_f is None else t_f
+    t_f = _end_of_motion(ref, t_f)
     fig, (a, b, c, d) = _new_figure(_title(3, "velocity errors, torques, quasi-velocities and N", label))
     n = ref.tau.shape[1]
 
@@ -252,7 +258,7 @@ def figure4(
     t_f marked; (c) kinetic energy ½ N_k u_k² of each quasi-velocity and the total K (eq. 7), GVC;
     (d) total kinetic energy of both controllers, log scale."""
     ref = _first(gvc, classical)
-    t_f = infer_t_f(ref) if t_f is None else t_f
+    t_f = _end_of_motion(ref, t_f)
     fig, (a, b, c, d) = _new_figure(_title(4, "transformation norm, phase curves and kinetic energy", label))
     n = ref.q.shape[1]
     has_gvc = gvc is not None and gvc.u is not None

@@ -242,3 +242,14 @@ def test_any_number_of_joints(tmp_path):
     assert [len(data_lines(ax)) for ax in figs["figure3"].axes] == [2, 2 * n, 2 * n, n]
     assert [len(data_lines(ax)) for ax in figs["figure4"].axes] == [1, 2 * n, n + 1, 2]
     assert all(len(ln.get_xdata()) == 101 for f in figs.values() for ax in f.axes for ln in data_lines(ax))
+
+
+def test_a_run_shorter_than_the_motion_marks_no_t_f(paper):
+    robot, _ = paper
+    short = run(robot, paper_scenario().with_(duration=0.4), ("gvc",))
+    assert plots.infer_t_f(short["gvc"]) is None
+    for fig in plots.figures(short, t_f=1.0).values():
+        for ax in fig.axes:
+            assert not [ln for ln in ax.get_lines() if ln.get_gid() == "t_f"]
+            if ax.get_xlabel().startswith("time") and ax.get_lines():
+                assert ax.get_xlim()[1] < 0.5  # the axis is not stretched to t_f = 1 s

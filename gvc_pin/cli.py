@@ -72,6 +72,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="hold the torque over each RK4 step (default: controller at every stage)",
     )
     p.add_argument("--out", type=Path, default=Path("results"), help="output directory (default results/)")
+    p.add_argument("--html", action="store_true", help="also write OUT/animation.html, a self-contained 3-D replay")
+    p.add_argument("--view", action="store_true", help="replay the run live in meshcat (127.0.0.1) until Ctrl-C")
+    p.add_argument("--speed", type=_positive, default=1.0, help="--view replay speed, 1 = real time (default 1)")
+    p.add_argument("--view-loops", type=int, default=None, help=argparse.SUPPRESS)  # tests: stop after N replays
     return p
 
 
@@ -166,9 +170,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     summary_path = args.out / "summary.json"
     summary_path.write_text(json.dumps(doc, indent=2))
     written.append(summary_path)
+    if args.html:
+        from .view import write_html
+
+        written.append(write_html(robot, results, args.out / "animation.html"))
     print(f"{robot.name}: {robot.nv} joints, {len(results[chosen[0]].t) - 1} RK4 steps of {scenario.dt} s")
     print(format_table(summary))
     print("wrote " + ", ".join(str(p) for p in written))
+    if args.view:
+        from .view import serve
+
+        sys.stdout.flush()
+        serve(robot, results, speed=args.speed, loops=args.view_loops)
     return 0
 
 

@@ -23,18 +23,22 @@ import io
 import signal
 import sys
 import time
+import warnings
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, ClassVar, TextIO
 
-import meshcat
-import meshcat.animation
-import meshcat.geometry as mg
 import numpy as np
 import pinocchio as pin
-import umsgpack
-from pinocchio.visualize import MeshcatVisualizer
+
+with warnings.catch_warnings():  # meshcat 0.3 imports pyzmq's deprecated zmq.eventloop.ioloop
+    warnings.simplefilter("ignore", DeprecationWarning)
+    import meshcat
+    import meshcat.animation
+    import meshcat.geometry as mg
+    import umsgpack
+    from pinocchio.visualize import MeshcatVisualizer
 
 from .robot import Robot
 from .simulate import SimulationResult
@@ -163,6 +167,24 @@ def _recoloured(geometry: pin.GeometryModel, rgba_of: Any) -> pin.GeometryModel:
     return copy
 
 
+class _Visualizer(MeshcatVisualizer):
+    """Pinocchio's MeshcatVisualizer with mesh files sent as plain geometry, so that meshes take their
+    geometry object's colour like primitives do (the meshcat viewer ignores a material sent with a
+    Collada object, and a set_property colour fails on multi-material meshes)."""
+
+    _LOADERS: ClassVar[dict[str, Any]] = {
+        ".dae": mg.DaeMeshGeometry,
+        ".stl": mg.StlMeshGeometry,
+        ".obj": mg.ObjMeshGeometry,
+    }
+
+    def loadMeshFromFile(self, geometry_object: pin.GeometryObject) -> Any:
+        loader = self._LOADERS.get(Path(geometry_object.meshPath).suffix.lower())
+        if loader is None:
+            return super().loadMeshFromFile(geometry_object)
+        return loader.from_file(geometry_object.meshPath)
+
+
 # ---------------------------------------------------------------------------------------------------
 # The scene
 
@@ -235,7 +257,7 @@ class Scene:
             shade = 1.0 if obj.parentJoint % 2 else 0.75  # alternate links a little darker
             return (*(rgb * shade), 1.0)
 
-        arm = MeshcatVisualizer(model, None, _recoloured(robot.visual_model, arm_colour))
+        arm = _Visualizer(model, None, _recoloured(robot.visual_model, arm_colour))
         arm.initViewer(viewer=self.viewer)
         arm.loadViewerModel(rootNodeName=f"{root}/arm")
         ghost_model = _recoloured(robot.visual_model, lambda _: GHOST_RGBA)
@@ -243,7 +265,7 @@ class Scene:
             ghost_model.removeGeometryObject(obj.name)  # the fixed base: where the arm's is
         for obj in ghost_model.geometryObjects:
             obj.meshScale = 1.03 * obj.meshScale  # a shell a little larger than the arm: no z-fighting
-        ghost = MeshcatVisualizer(model, None, ghost_model)
+        ghost = _Visualizer(model, None, ghost_model)
         ghost.initViewer(viewer=self.viewer)
         ghost.loadViewerModel(rootNodeName=f"{root}/desired")
 
@@ -284,9 +306,14 @@ class Scene:
         viewer["/Cameras/default"].set_transform(target)
         fov = 40.0
         viewer["/Cameras/default/rotated"].set_object(mg.PerspectiveCamera(fov=fov, near=0.01, far=100))
-        half_width = 0.92 * (hi[1] - lo[1]) / 2
-        distance = half_width / (np.tan(np.radians(fov / 2)) * 16 / 9) + (hi[0] - lo[0]) / 2
-        eye = distance * np.array([1.0, 0.0, 0.5]) / np.linalg.norm([1.0, 0.0, 0.5])
+        # fit the box's width (16:9 window) and its height seen from ~27° above, both at its near face
+        elevation = np.arctan(0.5)
+        extent = hi - lo
+        half_width = extent[1] / 2
+        half_height = (extent[2] * np.cos(elevation) + extent[0] * np.sin(elevation)) / 2
+        tan_v = np.tan(np.radians(fov / 2))
+        distance = max(half_width / (tan_v * 16 / 9), half_height / tan_v) + extent[0] / 2
+        eye = distance * np.array([np.cos(elevation), 0.0, np.sin(elevation)])
         # the camera node is y-up: world (x, y, z) is (x, z, -y) there
         viewer["/Cameras/default/rotated/<object>"].set_property("position", [eye[0], eye[2], -eye[1]])
 

@@ -51,6 +51,8 @@ DESIRED_COLOR = (0.35, 0.35, 0.40)
 GHOST_RGBA = (0.50, 0.53, 0.60, 0.40)
 FPS = 50.0
 """Target frame rate of the replay (the exact rate divides the simulation's)."""
+MAX_PATH_POINTS = 2000
+"""Paths of longer runs use every k-th recorded row (the page stays small)."""
 VIEWER_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
 """The meshcat viewer (three.js and all) that meshcat ships; inlined into the HTML page."""
 
@@ -270,8 +272,10 @@ class Scene:
         ghost.loadViewerModel(rootNodeName=f"{root}/desired")
 
         radius = 0.006 * self.reach
+        n = len(result.t)
+        rows = np.unique(np.r_[np.arange(0, n, max(1, n // MAX_PATH_POINTS)), n - 1])
         for path_name, q_rows, colour in (("actual", result.q, rgb), ("desired", result.q_des, DESIRED_COLOR)):
-            vertices, faces = tube(frame_path(model, q_rows), radius)
+            vertices, faces = tube(frame_path(model, q_rows[rows]), radius)
             self.viewer[f"{root}/paths/{path_name}"].set_object(
                 mg.TriangularMeshGeometry(vertices, faces), mg.MeshBasicMaterial(color=_hex(colour))
             )

@@ -355,3 +355,13 @@ def test_bad_speed_is_a_usage_error(capsys):
         main([str(URDF), "--view", "--speed", "0"])
     assert exc.value.code == 2
     assert "--speed" in capsys.readouterr().err
+
+
+def test_one_controller_gives_one_copy(tmp_path):
+    assert main([str(URDF), "--controller", "gvc", "--duration", "0.2", "--out", str(tmp_path), "--html"]) == 0
+    commands = _commands((tmp_path / "animation.html").read_text())
+    roots = {c["path"].split("/")[3] for c in commands if c["path"].startswith("/meshcat/robots/")}
+    assert roots == {"gvc"}
+    (anim,) = [c for c in commands if c["type"] == "set_animation"]
+    keys = anim["animations"][0]["clip"]["tracks"][0]["keys"]
+    assert len(keys) == 11  # 0.2 s at 50 frames per second, both ends

@@ -7,13 +7,14 @@ import json
 import math
 import sys
 from collections.abc import Sequence
+from difflib import get_close_matches
 from pathlib import Path
 
 import numpy as np
 
 from .gvc import ORDERINGS
-from .robot import Robot, RobotError, load_robot
-from .scenario import CONTROLLERS, Scenario, default_scenario, run
+from .robot import Robot, RobotError, list_stock_robots, load_robot
+from .scenario import CONTROLLERS, Scenario, default_scenario, from_coordinates, run, stable_dt
 from .simulate import SimulationDiverged, SimulationResult
 
 REPORT_TIMES = (0.5, 1.0, 1.5, 2.0, 3.0)
@@ -48,16 +49,32 @@ def _positive(text: str) -> float:
     return value
 
 
+def _names(text: str) -> tuple[str, ...]:
+    names = tuple(x.strip() for x in text.split(",") if x.strip())
+    if not names:
+        raise argparse.ArgumentTypeError(f"{text!r} names no joint; give JOINT[,JOINT...]")
+    return names
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="gvc-sim",
         description="Track a quintic joint trajectory with the classical (eq. 8) and GVC (eqs. 9-10) "
         "sliding-mode controllers and compare them. Defaults reproduce Section 4 of the paper.",
     )
-    p.add_argument("robot", help="URDF file of a fixed-base arm, e.g. robots/yasukawa.urdf")
     p.add_argument(
-        "--controller", choices=(*CONTROLLERS, "both"), default="both", help="which controller(s) to run (default both)"
+        "robot",
+        nargs="?",
+        help="URDF file of a fixed-base arm (e.g. robots/yasukawa.urdf) or a stock robot name (e.g. ur5, panda)",
     )
+    p.add_argument("--list-robots", action="store_true", help="list the stock fixed-base robots that load, and exit")
+    p.add_argument(
+        "--scenario", type=Path, metavar="FILE.toml", help="TOML file of options by their CLI names (CLI wins)"
+    )
+    p.add_argument("--lock", type=_names, metavar="JOINT[,JOINT...]", help="freeze these joints (e.g. a gripper)")
+    p.add_argument("--start", type=_numbers, help="start coordinates, one per joint velocity (rad, m for prismatic)")
+    p.add_argument("--goal", type=_numbers, help="goal coordinates, one per joint velocity (rad, m for prismatic)")
+    p.add_argument("--controller", choices=(*CONTROLLERS, "both"), help="which controller(s) to run (default both)")
     p.add_argument("--kd", type=_numbers, help="K_D diagonal: one value or one per joint (default 9)")
     p.add_argument("--lambda", dest="lam", type=_numbers, help="Λ diagonal: one value or one per joint (default 12)")
     p.add_argument("--dt", type=_positive, help="RK4 step in s (default 0.005)")
@@ -71,7 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="hold the torque over each RK4 step (default: controller at every stage)",
     )
-    p.add_argument("--out", type=Path, default=Path("results"), help="output directory (default results/)")
+    p.add_argument("--out", type=Path, help="output directory (default results/)")
     return p
 
 
@@ -85,10 +102,27 @@ def _gain(values: tuple[float, ...] | None, name: str, n: int) -> float | tuple[
     return values[0] if len(values) == 1 else values
 
 
+def _configuration(values: tuple[float, ...] | None, name: str, robot: Robot) -> tuple[float, ...] | None:
+    if values is None:
+        return None
+    if len(values) != robot.nv:
+        raise UsageError(
+            f"--{name} has {len(values)} values for the {robot.nv} joint coordinates of {robot.name} "
+            f"({', '.join(robot.joint_names)}); give {robot.nv}"
+        )
+    return tuple(from_coordinates(robot.model, values).tolist())
+
+
 def configure(args: argparse.Namespace, robot: Robot) -> Scenario:
-    """The scenario of a command line: the robot's default with the options given."""
+    """The scenario of a command line: the robot's default with the options given.
+
+    Without ``--dt`` the step is the paper's 0.005 s, made smaller when the arm and the gains
+    need it (:func:`gvc_pin.scenario.stable_dt`; never for the paper's arm and gains)."""
     n = robot.nv
-    return default_scenario(robot).with_(
+    base = default_scenario(robot)
+    scenario = base.with_(
+        start=_configuration(args.start, "start", robot),
+        goal=_configuration(args.goal, "goal", robot),
         kd=_gain(args.kd, "kd", n),
         lam=_gain(args.lam, "lambda", n),
         dt=args.dt,
@@ -96,6 +130,61 @@ def configure(args: argparse.Namespace, robot: Robot) -> Scenario:
         ordering=args.ordering,
         sampled=args.sampled,
     )
+    if args.dt is None:
+        scenario = scenario.with_(dt=stable_dt(robot.model, (scenario.start, scenario.goal), scenario.kd))
+    return scenario
+
+
+def apply_scenario_file(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
+    """Fill the options not given on the command line from ``args.scenario`` (a TOML table of
+    CLI option names, e.g. ``kd = 9``, ``lambda = [12, 12, 12]``, ``start = "0,0.5,1"``)."""
+    if args.scenario is None:
+        return
+    path = args.scenario
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+    try:
+        table = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise UsageError(f"--scenario {path}: no such file; give a TOML file of options") from None
+    except IsADirectoryError:
+        raise UsageError(f"--scenario {path}: is a directory; give a TOML file of options") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise UsageError(f"--scenario {path}: not valid TOML ({exc}); fix the file") from None
+    actions = {a.dest: a for a in parser._actions if a.dest not in ("help", "scenario", "list_robots")}
+    by_name = {a.option_strings[0][2:] if a.option_strings else a.dest: a for a in actions.values()}
+    for key, value in table.items():
+        action = by_name.get(key.replace("_", "-")) or by_name.get(key)
+        if action is None:
+            close = get_close_matches(key, list(by_name), n=3)
+            hint = f"did you mean {', '.join(close)}? " if close else ""
+            raise UsageError(f"--scenario {path}: unknown option {key!r}; {hint}use the CLI option names")
+        if getattr(args, action.dest) is not None:
+            continue  # the command line wins
+        if isinstance(action, argparse._StoreTrueAction):
+            if not isinstance(value, bool):
+                raise UsageError(f"--scenario {path}: {key} must be true or false, got {value!r}")
+            setattr(args, action.dest, value)
+            continue
+        text = ",".join(map(str, value)) if isinstance(value, list) else str(value)
+        try:
+            converted = action.type(text) if action.type else text
+        except argparse.ArgumentTypeError as exc:
+            raise UsageError(f"--scenario {path}: {key}: {exc}") from None
+        if action.choices is not None and converted not in action.choices:
+            raise UsageError(f"--scenario {path}: {key} = {value!r}; choose one of {', '.join(action.choices)}")
+        setattr(args, action.dest, converted)
+
+
+def list_robots() -> str:
+    """The ``--list-robots`` table: name, joints (nv) and URDF file of each stock robot."""
+    rows = list_stock_robots()
+    width = max(len(r.name) for r in rows)
+    lines = [f"{'name':<{width}}  nv  urdf"]
+    lines += [f"{r.name:<{width}}  {r.nv:>2}  {Path(r.urdf).name}" for r in rows]
+    return "\n".join(lines)
 
 
 def summarize(results: dict[str, SimulationResult], scenario: Scenario) -> dict:
@@ -150,9 +239,20 @@ def format_table(summary: dict) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.list_robots:
+        print(list_robots())
+        return 0
     try:
-        robot = load_robot(args.robot)
+        apply_scenario_file(args, parser)
+        if args.robot is None:
+            raise UsageError("give a ROBOT: a URDF file or a stock robot name (gvc-sim --list-robots)")
+        args.controller = args.controller or "both"
+        args.out = args.out or Path("results")
+        robot = load_robot(args.robot, lock=args.lock or ())
+        for warning in robot.warnings:
+            print(f"gvc-sim: warning: {warning}", file=sys.stderr)
         scenario = configure(args, robot)
         chosen = CONTROLLERS if args.controller == "both" else (args.controller,)
         results = run(robot, scenario, chosen)

@@ -99,6 +99,8 @@ class SlidingModeController:
         self._data0 = self._model0.createData()
         self._zero = np.zeros(model.nv)
         self._euclidean = model.nq == model.nv
+        self._damping = model.damping.copy()  # joint damping D θ̇ of the model, compensated
+        self._damped = bool(np.any(self._damping != 0))
 
     def tracking_errors(
         self, t: float, q: np.ndarray, v: np.ndarray
@@ -109,7 +111,8 @@ class SlidingModeController:
         return q_d, v_d, a_d, e, v_d - v
 
     def _feedforward(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(M θ̈_r + C(θ, θ̇) θ̇_r + G, s) with two RNEA calls and no dense C."""
+        """(M θ̈_r + C(θ, θ̇) θ̇_r + G + D θ̇, s) with two RNEA calls and no dense C; D θ̇
+        compensates the model's joint damping (zero for the paper's arm)."""
         _, v_d, a_d, e, ev = self.tracking_errors(t, q, v)
         Le = self.Lambda * e
         v_r = v_d + Le
@@ -117,6 +120,8 @@ class SlidingModeController:
         a_r = a_d + self.Lambda * ev
         ff = pin.rnea(self.model, self.data, q, 0.5 * (v + v_r), a_r)
         ff -= pin.rnea(self._model0, self._data0, q, 0.5 * (v - v_r), self._zero)
+        if self._damped:  # the plant feels τ − D θ̇ (simulate.py); the law adds D θ̇ back
+            ff += self._damping * v
         return ff, s
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract

@@ -41,6 +41,12 @@ def forward_dynamics(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndar
     return pin.aba(model, data, q, v, tau)
 
 
+def joint_torque(damping: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """τ − D θ̇: the torque the joints feel, the motor torque less the viscous joint damping D
+    (``model.damping``, from the URDF's ``<dynamics damping>``), which ABA does not apply."""
+    return tau - damping * v
+
+
 def without_gravity(model: pin.Model) -> pin.Model:
     """A copy of ``model`` with zero gravity (for the quadratic-form tricks of the controllers)."""
     model0 = pin.Model(model)

@@ -313,9 +313,7 @@ def _joint_ids(model: pin.Model, names: Iterable[str], source: str) -> list[int]
         if not model.existJointName(name):
             close = difflib.get_close_matches(name, movable, n=3, cutoff=0.4)
             hint = f"did you mean {', '.join(close)}? " if close else ""
-            raise RobotError(
-                f"{source}: --lock {name}: no such joint; {hint}the joints are {', '.join(movable)}"
-            )
+            raise RobotError(f"{source}: --lock {name}: no such joint; {hint}the joints are {', '.join(movable)}")
         ids.append(model.getJointId(name))
     return ids
 

@@ -52,10 +52,64 @@ class Scenario:
         return Quintic(np.array(self.start), np.array(self.goal), self.t_f, model)
 
     def initial_state(self, model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
-        """(q0, v0): at rest at ``start`` displaced by ``offset`` (pin.integrate)."""
+        """(q0, v0): at rest at ``start`` displaced by ``offset`` (pin.integrate), clipped to the
+        joint limits."""
         q_start = np.array(self.start, dtype=float)
         offset = np.broadcast_to(np.asarray(self.offset, dtype=float), (model.nv,))
-        return pin.integrate(model, q_start, offset), np.zeros(model.nv)
+        return clip_to_limits(model, pin.integrate(model, q_start, offset)), np.zeros(model.nv)
+
+
+def _scalar_joints(model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
+    """(idx_q, idx_v) of the one-coordinate joints (revolute, prismatic: nq = nv = 1)."""
+    joints = [j for j in model.joints[1:] if j.nq == 1 and j.nv == 1]
+    return np.array([j.idx_q for j in joints], dtype=int), np.array([j.idx_v for j in joints], dtype=int)
+
+
+def clip_to_limits(model: pin.Model, q: np.ndarray) -> np.ndarray:
+    """``q`` with every revolute and prismatic coordinate clipped to its joint limits."""
+    iq, _ = _scalar_joints(model)
+    q = np.array(q, dtype=float)
+    q[iq] = np.clip(q[iq], model.lowerPositionLimit[iq], model.upperPositionLimit[iq])
+    return q
+
+
+def from_coordinates(model: pin.Model, values) -> np.ndarray:
+    """The configuration (size nq) of ``nv`` joint coordinates (rad or m): pin.integrate from the
+    neutral configuration, so a revolute or prismatic joint takes the value itself and a
+    continuous joint the angle (as cos, sin)."""
+    x = np.asarray(values, dtype=float)
+    if x.shape != (model.nv,):
+        raise ValueError(f"{x.size} values for {model.nv} joint coordinates; give {model.nv}")
+    return pin.integrate(model, pin.neutral(model), x)
+
+
+DEFAULT_STEP = 0.5
+"""Size of the default motion: 0.5 rad on every revolute and continuous joint ..."""
+DEFAULT_STEP_PRISMATIC = 0.1
+"""... and 0.1 m on every prismatic one (see :func:`default_goal`)."""
+LIMIT_MARGIN = 0.1
+"""The default goal keeps 10 % of each joint's range away from its limits."""
+
+
+def default_goal(model: pin.Model, q_start: np.ndarray) -> np.ndarray:
+    """A goal inside the joint limits: every joint moves DEFAULT_STEP (0.5 rad, or 0.1 m for
+    prismatic joints) forward from ``q_start`` if that stays 10 % of its range inside its
+    limits, else backward, else to the farther end of the allowed range."""
+    step = np.full(model.nv, DEFAULT_STEP)
+    for j in model.joints[1:]:
+        kind = j.shortname()
+        if kind.startswith("JointModelP") and not kind.startswith("JointModelPlanar"):
+            step[j.idx_v] = DEFAULT_STEP_PRISMATIC
+    iq, iv = _scalar_joints(model)
+    lo, hi = model.lowerPositionLimit[iq], model.upperPositionLimit[iq]
+    finite = np.isfinite(lo) & np.isfinite(hi) & (hi > lo) & (hi - lo < 1e10)
+    margin = np.where(finite, LIMIT_MARGIN * (hi - lo), 0.0)
+    a, b = np.where(finite, lo + margin, -np.inf), np.where(finite, hi - margin, np.inf)
+    x, d = np.asarray(q_start, dtype=float)[iq], step[iv]
+    forward, backward = x + d <= b, x - d >= a
+    farther = np.where(b - x >= x - a, b - x, a - x)
+    step[iv] = np.where(forward, d, np.where(backward, -d, farther))
+    return pin.integrate(model, np.asarray(q_start, dtype=float), step)
 
 
 def paper_scenario() -> Scenario:
@@ -64,16 +118,41 @@ def paper_scenario() -> Scenario:
     return Scenario(start=(np.pi / 3, np.pi, -np.pi / 2), goal=(-2 * np.pi / 3, 0.0, np.pi / 2))
 
 
+PAPER_DT = 0.005
+STABLE_STEP = 2.0
+"""h · rate kept at or below this (RK4's real stability interval ends at 2.785)."""
+
+
+def stable_dt(model: pin.Model, configurations, kd: float | tuple[float, ...], dt: float = PAPER_DT) -> float:
+    """``dt`` (the paper's 0.005 s), divided by the smallest whole number n for which
+    h · max K_D / λ_min(M) ≤ 2 at every given configuration.
+
+    The sliding variable obeys M ṡ = −(K_D + C) s, whose fastest rate is max K_D / λ_min(M) (for
+    GVC too: its gain F K_D Fᵀ has rates K_D / N_k and every pivot N_k ≥ λ_min(M)); a light wrist
+    without armature makes it too fast for RK4 at 0.005 s (stable only for h · rate < 2.78). The
+    joint damping is left out: the controller cancels it at every RK4 stage. The paper's arm
+    keeps 0.005 s.
+    """
+    data = model.createData()
+    lam_min = np.inf
+    for q in configurations:
+        M = pin.crba(model, data, np.asarray(q, dtype=float))
+        lam_min = min(lam_min, float(np.linalg.eigvalsh(np.triu(M) + np.triu(M, 1).T)[0]))
+    rate = float(np.max(kd)) / lam_min
+    return dt / max(1, int(np.ceil(dt * rate / STABLE_STEP - 1e-12)))
+
+
 def default_scenario(robot: Robot) -> Scenario:
-    """The paper's scenario for the paper's arm; for another arm a quintic of 0.5 rad on every
-    joint from its reference configuration (clipped to the joint limits)."""
+    """The paper's scenario for the paper's arm; for another arm a quintic from its reference
+    configuration (SRDF or neutral) to :func:`default_goal` in 1 s, with the paper's gains,
+    duration and +0.2 rad start offset (clipped to the joint limits), and the paper's RK4 step
+    unless :func:`stable_dt` asks for a smaller one."""
     if robot.name == "yasukawa" and robot.nv == 3:
         return paper_scenario()
-    model = robot.model
-    start = robot.q_reference.copy()
-    lo, hi = model.lowerPositionLimit, model.upperPositionLimit
-    goal = np.clip(start + 0.5, np.where(np.isfinite(lo), lo, -np.inf), np.where(np.isfinite(hi), hi, np.inf))
-    return Scenario(start=tuple(start), goal=tuple(goal))
+    start = clip_to_limits(robot.model, robot.q_reference)
+    goal = default_goal(robot.model, start)
+    dt = stable_dt(robot.model, (start, goal), Scenario.kd)
+    return Scenario(start=tuple(start.tolist()), goal=tuple(goal.tolist()), dt=dt)
 
 
 def make_controller(name: str, model: pin.Model, scenario: Scenario) -> SlidingModeController:

@@ -16,6 +16,7 @@ from typing import Protocol
 import numpy as np
 import pinocchio as pin
 
+from .dynamics import joint_torque
 from .trajectory import Trajectory
 
 
@@ -176,7 +177,8 @@ def simulate(
     ``model`` is the plant (it may differ from the controller's model, for robustness
     studies). By default the controller is evaluated at every RK4 stage, as a continuous
     controller; ``sampled=True`` holds the torque of the step's start over the whole step.
-    Positions are advanced with ``pin.integrate``. Raises :class:`SimulationDiverged` when the
+    Positions are advanced with ``pin.integrate``. The joints feel τ − D θ̇, D = ``model.damping``
+    (the URDF's ``<dynamics damping>``; ABA does not apply it itself). Raises :class:`SimulationDiverged` when the
     state stops being finite or M stops being positive definite.
     """
     t = _time_grid(duration, dt)
@@ -186,7 +188,12 @@ def simulate(
     if q.shape != (nq,) or v.shape != (nv,):
         raise ValueError(f"q0 needs {nq} values and v0 {nv}; got {q.size} and {v.size}")
     data = model.createData()
-    aba, integrate = pin.aba, pin.integrate
+    integrate = pin.integrate
+    damping = model.damping.copy()
+
+    def aba(model, data, q, v, tau):  # the plant: θ̈ = ABA(θ, θ̇, τ − D θ̇), D the URDF's joint damping
+        return pin.aba(model, data, q, v, joint_torque(damping, v, tau))
+
     torque = controller.torque
 
     rec = {

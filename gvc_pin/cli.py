@@ -255,7 +255,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"gvc-sim: warning: {warning}", file=sys.stderr)
         scenario = configure(args, robot)
         chosen = CONTROLLERS if args.controller == "both" else (args.controller,)
-        results = run(robot, scenario, chosen)
+        with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is reported by SimulationDiverged
+            results = run(robot, scenario, chosen)
     except (RobotError, UsageError, ValueError, SimulationDiverged) as exc:
         print(f"gvc-sim: error: {exc}", file=sys.stderr)
         return 2

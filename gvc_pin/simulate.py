@@ -15,6 +15,7 @@ from typing import Protocol
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 
 from .dynamics import joint_torque
 from .trajectory import Trajectory
@@ -153,6 +154,12 @@ def _joint_of(model: pin.Model, index: int) -> str:
     return f"#{index}"
 
 
+def _failing_pivot(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray) -> int:
+    """Velocity index of the first vanishing Cholesky pivot of M(q), else that of the fastest joint."""
+    _, info = lapack.dpotrf(pin.crba(model, data, q), lower=0)
+    return info - 1 if info > 0 else int(np.argmax(np.abs(v)))
+
+
 def _time_grid(duration: float, dt: float) -> np.ndarray:
     if not (np.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be a positive number of seconds, got {dt}")
@@ -211,7 +218,7 @@ def simulate(
             q_d, v_d, _, e, ev = controller.tracking_errors(tk, q, v)
             extra = controller.diagnostics(q, v)
         except np.linalg.LinAlgError as exc:
-            raise SimulationDiverged(tk, _joint_of(model, int(np.argmax(np.abs(v)))), str(exc)) from None
+            raise SimulationDiverged(tk, _joint_of(model, _failing_pivot(model, data, q, v)), str(exc)) from None
         rec["q"][k], rec["v"][k], rec["q_des"][k], rec["v_des"][k], rec["tau"][k], rec["e"][k] = q, v, q_d, v_d, tau, e
         e_norm[k], ev_norm[k] = np.linalg.norm(e), np.linalg.norm(ev)
         ke[k] = pin.computeKineticEnergy(model, data, q, v)

@@ -1,0 +1,109 @@
+"""Bad options and diverging runs: one line on stderr, exit 2, no traceback."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from _robot_urdfs import two_link, write
+
+from gvc_pin.cli import main
+
+PAPER_ARM = str(Path(__file__).resolve().parents[1] / "robots" / "yasukawa.urdf")
+
+
+def one_error_line(capsys, *argv: str) -> str:
+    """Run main in-process; argparse errors exit through SystemExit(2)."""
+    try:
+        code = main([*argv])
+    except SystemExit as exc:
+        code = exc.code
+    assert code == 2
+    err = [line for line in capsys.readouterr().err.splitlines() if not line.startswith("gvc-sim: warning:")]
+    assert len(err) == 1 and err[0].startswith("gvc-sim: error: "), err
+    return err[0]
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "expected"),
+    [
+        ("--kd", "-9", "positive"),
+        ("--kd", "0", "positive"),
+        ("--lambda", "0,12,12", "positive"),
+        ("--kd", "9,9", "2 values for 3 joints"),
+        ("--dt", "0", "positive"),
+        ("--dt", "-0.005", "positive"),
+        ("--dt", "fast", "not a number"),
+        ("--kd", "nine", "not a number"),
+        ("--duration", "nan", "positive"),
+        ("--duration", "0", "positive"),
+        ("--duration", "-3", "positive"),
+        ("--start", "1,2", "2 values for the 3 joint coordinates"),
+        ("--goal", "1,2,3,4", "4 values for the 3 joint coordinates"),
+        ("--start", "1,x,3", "not a number"),
+    ],
+)
+def test_bad_option(capsys, tmp_path, option, value, expected):
+    line = one_error_line(capsys, PAPER_ARM, f"{option}={value}", "--out", str(tmp_path))
+    assert expected in line
+    assert option.lstrip("-") in line or "not a number" in line or "must be" in line
+
+
+def test_unknown_lock_joint_names_the_joints(capsys, tmp_path):
+    line = one_error_line(capsys, PAPER_ARM, "--lock", "joint4", "--out", str(tmp_path))
+    assert "joint4" in line and "joint1, joint2, joint3" in line
+
+
+def test_lock_every_joint(capsys, tmp_path):
+    line = one_error_line(capsys, PAPER_ARM, "--lock", "joint1,joint2,joint3", "--out", str(tmp_path))
+    assert "every joint" in line
+
+
+def test_scenario_file_errors(capsys, tmp_path):
+    bad_key = tmp_path / "bad_key.toml"
+    bad_key.write_text("kdd = 3\n")
+    assert "did you mean kd" in one_error_line(capsys, PAPER_ARM, "--scenario", str(bad_key))
+    bad_value = tmp_path / "bad_value.toml"
+    bad_value.write_text("dt = -1\n")
+    assert "dt" in one_error_line(capsys, PAPER_ARM, "--scenario", str(bad_value))
+    not_toml = tmp_path / "not.toml"
+    not_toml.write_text("kd = = 3\n")
+    assert "not valid TOML" in one_error_line(capsys, PAPER_ARM, "--scenario", str(not_toml))
+    assert "no such file" in one_error_line(capsys, PAPER_ARM, "--scenario", str(tmp_path / "missing.toml"))
+
+
+def test_divergence_names_time_and_joint(capsys, tmp_path):
+    # K_D = 1e5 with the paper's 5 ms step: h K_D / λ_min(M) is far outside RK4's stability interval
+    line = one_error_line(capsys, PAPER_ARM, "--kd", "1e5", "--dt", "0.005", "--out", str(tmp_path))
+    assert "diverged at t = " in line and "joint 'joint" in line
+
+
+def run_cli(*argv: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-c", "import sys; from gvc_pin.cli import main; sys.exit(main())", *argv],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+@pytest.mark.parametrize("case", ["missing", "malformed", "bad-option", "singular", "diverging"])
+def test_subprocess_exit_2_one_line_no_traceback(tmp_path, case):
+    if case == "missing":
+        argv = [str(tmp_path / "nope.urdf")]
+    elif case == "malformed":
+        argv = [str(write(tmp_path, "<robot name='x'><link name='a'>"))]
+    elif case == "bad-option":
+        argv = [PAPER_ARM, "--dt", "0"]
+    elif case == "singular":
+        argv = [str(write(tmp_path, two_link(mass2=None)))]
+    else:
+        argv = [PAPER_ARM, "--kd", "1e5", "--duration", "0.5"]
+    proc = run_cli(*argv, "--out", str(tmp_path / "out"))
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if not line.startswith("gvc-sim: warning:")]
+    assert len(lines) == 1 and lines[0].startswith("gvc-sim: error: ")
+    assert proc.stdout == ""

@@ -100,7 +100,7 @@ def test_subprocess_exit_2_one_line_no_traceback(tmp_path, case):
     elif case == "singular":
         argv = [str(write(tmp_path, two_link(mass2=None)))]
     else:
-        argv = [PAPER_ARM, "--kd", "1e5", "--duration", "0.5"]
+        argv = [PAPER_ARM, "--kd", "1e5", "--dt", "0.005", "--duration", "0.5"]
     proc = run_cli(*argv, "--out", str(tmp_path / "out"))
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr

@@ -1,0 +1,236 @@
+"""Stock robots, any fixed-base URDF (continuous, prismatic, mimic joints), --lock, damping and armature."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import example_robot_data
+import numpy as np
+import pinocchio as pin
+import pytest
+from _robot_urdfs import INERTIA, joint, link, robot, two_link, write
+
+from gvc_pin.cli import main
+from gvc_pin.robot import list_stock_robots, load_robot
+from gvc_pin.scenario import Scenario, default_scenario, make_controller, run
+from gvc_pin.simulate import simulate
+
+PAPER_ARM = str(Path(__file__).resolve().parents[1] / "robots" / "yasukawa.urdf")
+PAPER_FILES = {"classical.csv", "gvc.csv", "summary.json"}
+
+
+def read_columns(path: Path) -> dict[str, np.ndarray]:
+    with path.open() as fh:
+        rows = list(csv.reader(fh))
+    data = np.array(rows[1:], dtype=float)
+    return {name: data[:, i] for i, name in enumerate(rows[0])}
+
+
+def final_q(out: Path, name: str, nq: int) -> np.ndarray:
+    cols = read_columns(out / f"{name}.csv")
+    return np.array([cols[f"q_{k + 1}"][-1] for k in range(nq)])
+
+
+# --- stock robots -----------------------------------------------------------------------------
+
+
+def test_list_robots_has_the_arms_and_no_floating_base(capsys):
+    names = {r.name for r in list_stock_robots()}
+    assert {"ur5", "panda", "kinova", "xarm7"} <= names
+    assert not names & {"talos", "anymal", "solo12", "go1"}  # free-flyer roots
+    assert "tiago" not in names  # an antenna link with a negative principal moment: does not load
+    assert main(["--list-robots"]) == 0
+    out = capsys.readouterr().out
+    assert "ur5" in out and "panda" in out
+
+
+@pytest.mark.parametrize(("name", "duration"), [("ur5", 2.0), ("panda", 1.5)])
+def test_stock_arm_tracks_its_default_motion(tmp_path, name, duration):
+    paper_out, out = tmp_path / "paper", tmp_path / name
+    assert main([PAPER_ARM, "--duration", "0.05", "--out", str(paper_out)]) == 0
+    assert main([name, "--duration", str(duration), "--out", str(out)]) == 0
+    assert {p.name for p in out.iterdir()} == {p.name for p in paper_out.iterdir()} == PAPER_FILES
+
+    r = example_robot_data.load(name)  # the reference posture, read a second way
+    model = r.model
+    summary = json.loads((out / "summary.json").read_text())
+    start, goal = np.array(summary["scenario"]["start"]), np.array(summary["scenario"]["goal"])
+    np.testing.assert_allclose(start, np.clip(r.q0, model.lowerPositionLimit, model.upperPositionLimit))
+    assert np.all(goal >= model.lowerPositionLimit) and np.all(goal <= model.upperPositionLimit)
+    assert np.abs(goal - start).max() > 0.03  # a real motion
+    for controller in ("classical", "gvc"):
+        e_final = summary["results"][controller]["at"][f"{duration:g}"]["e_norm"]
+        assert e_final < 0.02, (controller, e_final)
+        np.testing.assert_allclose(final_q(out, controller, model.nq), goal, atol=0.02)
+
+
+def test_ur5_default_goal_is_half_a_radian_on_every_joint():
+    r = load_robot("ur5")  # neutral reference (no reference posture), limits ±2π: room forward
+    sc = default_scenario(r)
+    np.testing.assert_allclose(sc.start, np.zeros(6))
+    np.testing.assert_allclose(sc.goal, np.full(6, 0.5))
+    assert (sc.kd, sc.lam, sc.offset, sc.t_f) == (9.0, 12.0, 0.2, 1.0)  # the paper's
+
+
+def test_paper_arm_keeps_the_paper_scenario(tmp_path):
+    assert main([PAPER_ARM, "--duration", "0.05", "--out", str(tmp_path)]) == 0
+    sc = json.loads((tmp_path / "summary.json").read_text())["scenario"]
+    assert sc["dt"] == 0.005
+    np.testing.assert_allclose(sc["start"], [np.pi / 3, np.pi, -np.pi / 2])
+    np.testing.assert_allclose(sc["goal"], [-2 * np.pi / 3, 0.0, np.pi / 2])
+
+
+def test_start_offset_is_clipped_to_the_limits():
+    r = load_robot("panda")  # finger reference 0.001 m, upper limit 0.04 m: +0.2 would leave it
+    q0, _ = default_scenario(r).initial_state(r.model)
+    assert np.all(q0 <= r.model.upperPositionLimit) and np.all(q0 >= r.model.lowerPositionLimit)
+    assert q0[7] == pytest.approx(0.04)
+
+
+# --- --lock -----------------------------------------------------------------------------------
+
+
+def test_lock_reduces_nv_and_keeps_the_reference_posture(tmp_path):
+    fingers = ["panda_finger_joint1", "panda_finger_joint2"]
+    full, locked = load_robot("panda"), load_robot("panda", lock=fingers)
+    assert (full.nv, locked.nv) == (9, 7)
+    assert not set(fingers) & set(locked.joint_names)
+    np.testing.assert_allclose(locked.q_reference, example_robot_data.load("panda").q0[:7])
+    assert main(["panda", "--lock", ",".join(fingers), "--duration", "0.1", "--out", str(tmp_path)]) == 0
+    assert "q_7" in read_columns(tmp_path / "gvc.csv") and "q_8" not in read_columns(tmp_path / "gvc.csv")
+
+
+def test_lock_makes_a_massless_finger_usable():
+    # bravo7_gripper's finger links are massless (M singular); frozen, the arm runs
+    r = load_robot("bravo7_gripper", lock=["bravo_finger1_joint", "bravo_finger2_joint"])
+    assert r.nv == 6
+
+
+# --- continuous, prismatic and mimic joints -----------------------------------------------------
+
+
+def test_continuous_joint_robot(tmp_path):
+    path = write(tmp_path, two_link(kind1="continuous", axis1="0 0 1", extra2="", inertia2=INERTIA))
+    r = load_robot(path)
+    assert (r.nq, r.nv) == (3, 2)  # cos, sin of joint 1
+    out = tmp_path / "out"
+    argv = [str(path), "--start", "2.8,0.2", "--goal", "-2.8,1.0", "--duration", "2", "--out", str(out)]
+    assert main(argv) == 0
+    for controller in ("classical", "gvc"):
+        c, s, q2 = final_q(out, controller, 3)
+        assert np.hypot(c, s) == pytest.approx(1.0, abs=1e-9)  # stays on the circle
+        assert np.angle(np.exp(1j * (np.arctan2(s, c) - (-2.8)))) == pytest.approx(0.0, abs=0.01)
+        assert q2 == pytest.approx(1.0, abs=0.01)
+        cols = read_columns(out / f"{controller}.csv")
+        # the short way from 2.8 to -2.8 rad is through π: joint 1 turns forward, never backward
+        assert cols["v_des_1"].min() >= -1e-12 and cols["v_des_1"].max() > 0
+
+
+def test_prismatic_joint_robot(tmp_path):
+    # a vertical slide carrying a revolute link: gravity pulls the slide with (m1 + m2) g
+    text = two_link(kind1="prismatic", axis1="0 0 1", mass1=2.0, mass2=1.5)
+    r = load_robot(write(tmp_path, text))
+    data = r.model.createData()
+    for q in (np.array([0.0, 0.0]), np.array([0.4, 1.2])):
+        G = pin.computeGeneralizedGravity(r.model, data, q)
+        assert G[0] == pytest.approx((2.0 + 1.5) * 9.81)
+    sc = Scenario(start=(0.0, 0.0), goal=(0.3, 1.0), duration=2.0, dt=0.0025)
+    for name, res in run(r, sc).items():
+        assert res.e_norm[-1] < 0.01, name
+        np.testing.assert_allclose(res.q[-1], [0.3, 1.0], atol=0.01)
+
+
+def test_mimic_joint_is_an_independent_joint_with_a_warning(tmp_path):
+    text = two_link(extra2='<mimic joint="j1" multiplier="1" offset="0"/>')
+    r = load_robot(write(tmp_path, text))
+    assert r.nv == 2
+    assert any("mimics 'j1'" in w for w in r.warnings)
+
+
+# --- damping and armature ---------------------------------------------------------------------
+
+
+class ZeroTorque:
+    """A controller that applies nothing (open-loop plant test)."""
+
+    name = "zero"
+
+    def __init__(self, model):
+        self.nv = model.nv
+
+    def trajectory(self, t):
+        return np.zeros(self.nv), np.zeros(self.nv), np.zeros(self.nv)
+
+    def torque(self, t, q, v):
+        return np.zeros(self.nv)
+
+    def tracking_errors(self, t, q, v):
+        z = np.zeros(self.nv)
+        return np.zeros(len(q)), z, z, z, z - v
+
+    def diagnostics(self, q, v):
+        return {}
+
+
+def spinner(tmp_path: Path, damping: float | None) -> Path:
+    """One link spinning about the vertical axis through its centre of mass: I = izz = 0.01."""
+    extra = "" if damping is None else f'<dynamics damping="{damping}" friction="0"/>'
+    text = robot(
+        link("base", None), joint("j1", "base", "l1", "continuous", "0 0 1", extra), link("l1", 1.0, com="0 0 0")
+    )
+    return write(tmp_path, text, f"spinner_{damping}.urdf")
+
+
+def test_damping_slows_the_plant_exponentially(tmp_path):
+    r = load_robot(spinner(tmp_path, 0.01))
+    assert r.model.damping[0] == pytest.approx(0.01)
+    res = simulate(r.model, ZeroTorque(r.model), pin.neutral(r.model), np.array([2.0]), duration=1.0, dt=0.001)
+    # I θ̈ = −D θ̇: θ̇(t) = θ̇0 exp(−D t / I) with D / I = 1 per second
+    np.testing.assert_allclose(res.v[:, 0], 2.0 * np.exp(-res.t), rtol=1e-9)
+
+
+def test_controller_compensates_the_damping_it_shares_with_the_plant(tmp_path):
+    text = two_link(extra1='<dynamics damping="0.8"/>', extra2='<dynamics damping="0.3"/>')
+    damped, plain = load_robot(write(tmp_path, text, "damped.urdf")), load_robot(write(tmp_path, two_link()))
+    np.testing.assert_allclose(damped.model.damping, [0.8, 0.3])
+    sc = Scenario(start=(0.0, 0.0), goal=(1.0, -0.5), duration=1.5, dt=0.0025)
+    for name in ("classical", "gvc"):
+        a, b = run(damped, sc, (name,))[name], run(plain, sc, (name,))[name]
+        np.testing.assert_allclose(a.q, b.q, atol=1e-10)  # the same closed loop
+        np.testing.assert_allclose(a.tau - b.tau, a.v * [0.8, 0.3], atol=1e-9)  # τ differs by D θ̇
+
+
+def test_armature_is_in_M_and_in_aba(tmp_path):
+    r = load_robot(write(tmp_path, two_link()))
+    model, data = r.model, r.model.createData()
+    q = np.array([0.3, -0.7])
+    M0 = pin.crba(model, data, q).copy()
+    model.armature = np.array([0.2, 0.05])
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    np.testing.assert_allclose(M, np.triu(M0) + np.triu(M0, 1).T + np.diag([0.2, 0.05]), atol=1e-12)
+    Minv = pin.computeMinverse(model, data, q)
+    np.testing.assert_allclose(np.triu(Minv) + np.triu(Minv, 1).T, np.linalg.inv(M), atol=1e-10)
+    # and the controllers, built on the same model, track on the plant with armature
+    sc = Scenario(start=(0.0, 0.0), goal=(0.5, 0.5), duration=2.0, dt=0.0025)
+    for name in ("classical", "gvc"):
+        c = make_controller(name, model, sc)
+        res = simulate(model, c, *sc.initial_state(model), sc.duration, sc.dt)
+        assert res.e_norm[-1] < 0.01
+
+
+# --- --scenario FILE.toml -----------------------------------------------------------------------
+
+
+def test_scenario_file_sets_options_and_the_command_line_wins(tmp_path):
+    toml = tmp_path / "run.toml"
+    toml.write_text(
+        'robot = "ur5"\nkd = 20\nlambda = [10, 10, 10, 10, 10, 10]\nduration = 0.2\ngoal = "0.1,0,0,0,0,0"\n'
+    )
+    out = tmp_path / "out"
+    assert main(["--scenario", str(toml), "--duration", "0.1", "--out", str(out)]) == 0
+    sc = json.loads((out / "summary.json").read_text())["scenario"]
+    assert sc["kd"] == 20.0 and sc["lam"] == [10.0] * 6 and sc["duration"] == 0.1
+    np.testing.assert_allclose(sc["goal"], [0.1, 0, 0, 0, 0, 0])

@@ -83,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", choices=(*CONTROLLERS, "both"), help="which controller(s) to run (default both)")
     p.add_argument("--kd", type=_numbers, help="K_D diagonal: one value or one per joint (default 9)")
     p.add_argument("--lambda", dest="lam", type=_numbers, help="Λ diagonal: one value or one per joint (default 12)")
-    p.add_argument("--dt", type=_positive, help="RK4 step in s (default 0.005)")
+    p.add_argument("--dt", type=_positive, help="RK4 step in s (default 0.005, smaller when the arm's gains need it)")
     p.add_argument("--duration", type=_positive, help="simulated time in s (default 3)")
     p.add_argument(
         "--ordering", choices=ORDERINGS, help="GVC factorization ordering (default loduha-ravani, the paper's)"

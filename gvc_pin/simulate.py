@@ -197,9 +197,11 @@ def simulate(
     data = model.createData()
     integrate = pin.integrate
     damping = model.damping.copy()
+    aba = pin.aba
+    if np.any(damping != 0):
 
-    def aba(model, data, q, v, tau):  # the plant: θ̈ = ABA(θ, θ̇, τ − D θ̇), D the URDF's joint damping
-        return pin.aba(model, data, q, v, joint_torque(damping, v, tau))
+        def aba(model, data, q, v, tau):  # the plant: θ̈ = ABA(θ, θ̇, τ − D θ̇), D the URDF's joint damping
+            return pin.aba(model, data, q, v, joint_torque(damping, v, tau))
 
     torque = controller.torque
 

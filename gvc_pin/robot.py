@@ -108,7 +108,8 @@ def validate_urdf(path: str | Path) -> list[str]:
     Errors: missing file, directory, empty file, not XML, malformed XML, XML that is not a URDF
     (root is not ``<robot>``, or yourdfpy finds a missing required element or attribute, or a
     joint names a link that does not exist), no movable joint, a negative or non-finite mass, an
-    inertia tensor that is not positive definite (for a link with mass). Warnings: inertias that
+    inertia tensor that is not positive definite (for a link with mass), a floating or planar
+    joint (the base must be fixed). Warnings: inertias that
     violate the triangle inequality (physically impossible but simulable), massless links moved
     by a joint, mimic joints (simulated as independent joints).
     """
@@ -140,6 +141,13 @@ def validate_urdf(path: str | Path) -> list[str]:
             if name not in links:
                 raise _fail(path, f"joint {joint.name!r}: <{role} link={name!r}/> names no <link>; fix the link name")
 
+    for joint in robot.joints:
+        if joint.type in ("floating", "planar"):
+            raise _fail(
+                path,
+                f"joint {joint.name!r} is {joint.type}: gvc-sim simulates fixed-base arms whose joints are all "
+                "actuated; make it fixed (or revolute, continuous, prismatic)",
+            )
     movable = [j for j in robot.joints if j.type in MOVABLE_JOINT_TYPES]
     if not movable:
         kinds = sorted({j.type for j in robot.joints}) or ["no joint at all"]
@@ -383,11 +391,11 @@ def load_robot(spec: str | Path, lock: Sequence[str] = ()) -> Robot:
     looks_like_file = path.exists() or text.endswith((".urdf", ".xml")) or "/" in text or "\\" in text
     if not looks_like_file and text in _stock_loaders():
         model, visual, collision, q_ref, source = _load_stock(text)
-        short = f"{text} ({Path(source).name})"
+        label = f"{text} ({Path(source).name})"  # messages name the stock robot, not its long path
         try:
-            warnings = [w.replace(source, short, 1) for w in validate_urdf(source)]
+            warnings = [w.replace(source, label, 1) for w in validate_urdf(source)]
         except RobotError as exc:
-            raise RobotError(str(exc).replace(source, short, 1)) from None
+            raise RobotError(str(exc).replace(source, label, 1)) from None
         name = text
     elif not looks_like_file:
         raise _unknown_robot(text)
@@ -396,18 +404,19 @@ def load_robot(spec: str | Path, lock: Sequence[str] = ()) -> Robot:
         model, visual, collision, q_ref, notes = _load_file(path)
         warnings += notes
         source, name = str(path), model.name or path.stem
+        label = source
 
     if lock:
-        ids = _joint_ids(model, lock, source)
+        ids = _joint_ids(model, lock, label)
         full = model
         model, (visual, collision) = pin.buildReducedModel(full, [visual, collision], ids, q_ref)
         q_ref = _reduced_reference(full, model, q_ref)
         if model.nv == 0:
-            raise RobotError(f"{source}: --lock {','.join(lock)} freezes every joint; leave at least one free")
+            raise RobotError(f"{label}: --lock {','.join(lock)} freezes every joint; leave at least one free")
     if model.nv == 0:
-        raise RobotError(f"{source}: no movable joint; a URDF with a revolute, continuous or prismatic joint is needed")
+        raise RobotError(f"{label}: no movable joint; a URDF with a revolute, continuous or prismatic joint is needed")
     model.gravity.linear = GRAVITY.copy()
-    check_mass_matrix(model, q_ref, source)
+    check_mass_matrix(model, q_ref, label)
     return Robot(
         name=name,
         source=source,

@@ -72,6 +72,12 @@ def test_no_movable_joint(tmp_path):
     assert "no movable joint" in error_of(write(tmp_path, text))
 
 
+def test_floating_joint_is_not_a_fixed_base_arm(tmp_path):
+    text = robot(link("world", None), joint("free", "world", "base", "floating"), link("base"))
+    message = error_of(write(tmp_path, text))
+    assert "'free'" in message and "floating" in message and "make it fixed" in message
+
+
 def test_negative_mass(tmp_path):
     message = error_of(write(tmp_path, two_link(mass2=-2.0)))
     assert "'l2'" in message and "negative" in message

@@ -348,18 +348,24 @@ def check_mass_matrix(model: pin.Model, q: np.ndarray, source: str) -> None:
     M = np.triu(M) + np.triu(M, 1).T
     scale = max(float(np.max(np.abs(np.diag(M)))), 1e-300)
     L = M.copy()
-    n = model.nv
-    for k in range(n):  # in-place LDLᵀ, stopping at the first vanishing pivot (validation only)
+    singular: list[int] = []
+    for k in range(model.nv):  # in-place LDLᵀ, skipping (and recording) vanishing pivots
         pivot = L[k, k]
         if not pivot > _SINGULAR_PIVOT * scale:
-            joint = _joint_of_velocity(model, k)
-            child = _child_link(model, joint)
-            raise RobotError(
-                f"{source}: the mass matrix is singular: joint {joint!r} moves no mass or inertia of its own "
-                f"(pivot {pivot:.3g}); give link {child!r} a mass and inertia, or freeze it with --lock {joint}"
-            )
+            singular.append(k)
+            continue
         L[k + 1 :, k] /= pivot
         L[k + 1 :, k + 1 :] -= pivot * np.outer(L[k + 1 :, k], L[k + 1 :, k])
+    if singular:
+        joints = list(dict.fromkeys(_joint_of_velocity(model, k) for k in singular))
+        links = [_child_link(model, j) for j in joints]
+        which = ", ".join(repr(j) for j in joints)
+        raise RobotError(
+            f"{source}: the mass matrix is singular: joint{'s' if len(joints) > 1 else ''} {which} "
+            f"move{'' if len(joints) > 1 else 's'} no mass or inertia of {'their' if len(joints) > 1 else 'its'} own; "
+            f"give link{'s' if len(links) > 1 else ''} {', '.join(repr(x) for x in links)} a mass and inertia, "
+            f"or freeze {'them' if len(joints) > 1 else 'it'} with --lock {','.join(joints)}"
+        )
 
 
 def _joint_of_velocity(model: pin.Model, index: int) -> str:

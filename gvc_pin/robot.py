@@ -394,8 +394,9 @@ def load_robot(spec: str | Path, lock: Sequence[str] = ()) -> Robot:
     """
     text = str(spec)
     path = Path(text)
-    looks_like_file = path.exists() or text.endswith((".urdf", ".xml")) or "/" in text or "\\" in text
-    if not looks_like_file and text in _stock_loaders():
+    path_like = text.endswith((".urdf", ".xml")) or "/" in text or "\\" in text
+    looks_like_file = path.exists() or path_like
+    if not path.is_file() and not path_like and text in _stock_loaders():  # a stock name wins over a directory
         model, visual, collision, q_ref, source = _load_stock(text)
         label = f"{text} ({Path(source).name})"  # messages name the stock robot, not its long path
         try:

@@ -234,3 +234,9 @@ def test_scenario_file_sets_options_and_the_command_line_wins(tmp_path):
     sc = json.loads((out / "summary.json").read_text())["scenario"]
     assert sc["kd"] == 20.0 and sc["lam"] == [10.0] * 6 and sc["duration"] == 0.1
     np.testing.assert_allclose(sc["goal"], [0.1, 0, 0, 0, 0, 0])
+
+
+def test_stock_name_wins_over_a_directory_of_that_name(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "ur5").mkdir()  # e.g. left by "gvc-sim ur5 --out ur5"
+    assert load_robot("ur5").nv == 6

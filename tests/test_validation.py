@@ -131,3 +131,12 @@ def test_unknown_stock_name_lists_close_matches(capsys):
 
 def test_floating_base_stock_robot_is_refused():
     assert "fixed-base" in error_of("talos")
+
+
+def test_unresolvable_mesh_is_a_warning_not_an_error(tmp_path):
+    text = two_link().replace(
+        '<link name="l2">',
+        '<link name="l2"><visual><geometry><mesh filename="package://nowhere/m.stl"/></geometry></visual>',
+    )
+    r = load_robot(write(tmp_path, text))
+    assert r.nv == 2 and any("geometry not loaded" in w and "m.stl" in w for w in r.warnings)

@@ -102,6 +102,35 @@ def _inertia_matrix(inertial) -> np.ndarray:
     return np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)), dtype=float)
 
 
+_NUMERIC = {
+    "mass": ("value",),
+    "inertia": ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"),
+    "limit": ("lower", "upper", "effort", "velocity"),
+    "dynamics": ("damping", "friction"),
+}
+
+
+def _check_elements(path: Path, root) -> None:
+    """Every <link> and <joint> has a name, and every number yourdfpy reads is a number."""
+    for kind in ("link", "joint"):
+        for i, element in enumerate(root.findall(kind), start=1):
+            if not element.get("name"):
+                raise _fail(path, f"<{kind}> number {i} (line {element.sourceline}) has no name attribute; name it")
+            owner = f"{kind} {element.get('name')!r}"
+            for tag, attributes in _NUMERIC.items():
+                for sub in element.iter(tag):
+                    for attribute in attributes:
+                        value = sub.get(attribute)
+                        if value is None:
+                            continue
+                        try:
+                            float(value)
+                        except ValueError:
+                            raise _fail(
+                                path, f"{owner} <{tag} {attribute}={value!r}>: not a number; give a number"
+                            ) from None
+
+
 def validate_urdf(path: str | Path) -> list[str]:
     """Check a URDF file; return its warnings, or raise :class:`RobotError` (one line).
 
@@ -120,6 +149,7 @@ def validate_urdf(path: str | Path) -> list[str]:
     tag = root.tag if isinstance(root.tag, str) else "?"
     if tag != "robot":
         raise _fail(path, f"XML but not a URDF: the root element is <{tag}>, not <robot>; give a URDF file")
+    _check_elements(path, root)
     try:
         urdf = yourdfpy.URDF(
             robot=yourdfpy.URDF._parse_robot(xml_element=root), build_scene_graph=False, load_meshes=False

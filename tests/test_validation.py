@@ -140,3 +140,13 @@ def test_unresolvable_mesh_is_a_warning_not_an_error(tmp_path):
     )
     r = load_robot(write(tmp_path, text))
     assert r.nv == 2 and any("geometry not loaded" in w and "m.stl" in w for w in r.warnings)
+
+
+def test_attribute_that_is_not_a_number(tmp_path):
+    message = error_of(write(tmp_path, two_link().replace('<mass value="1.0"/>', '<mass value="heavy"/>', 1)))
+    assert "link 'l1' <mass value='heavy'>" in message and "not a number" in message
+
+
+def test_link_without_a_name(tmp_path):
+    message = error_of(write(tmp_path, two_link().replace('<link name="l2">', "<link>")))
+    assert "<link> number 3" in message and "no name" in message

@@ -131,16 +131,76 @@ def _check_elements(path: Path, root) -> None:
                             ) from None
 
 
+def _check_structure(path: Path, robot) -> None:
+    """Links exist, the base is fixed, at least one joint moves (on yourdfpy's robot)."""
+    links = {link.name for link in robot.links}
+    if not links:
+        raise _fail(path, "<robot> has no <link>; a URDF needs at least one link")
+    for joint in robot.joints:
+        for role, name in (("parent", joint.parent), ("child", joint.child)):
+            if name not in links:
+                raise _fail(path, f"joint {joint.name!r}: <{role} link={name!r}/> names no <link>; fix the link name")
+        if joint.type in ("floating", "planar"):
+            raise _fail(
+                path,
+                f"joint {joint.name!r} is {joint.type}: gvc-sim simulates fixed-base arms whose joints are all "
+                "actuated; make it fixed (or revolute, continuous, prismatic)",
+            )
+    if not any(j.type in MOVABLE_JOINT_TYPES for j in robot.joints):
+        kinds = sorted({j.type for j in robot.joints}) or ["no joint at all"]
+        raise _fail(
+            path,
+            f"no movable joint ({', '.join(kinds)}); a fixed-base arm needs a revolute, continuous or prismatic joint",
+        )
+
+
+def _check_inertial(path: Path, link) -> str | None:
+    """Raise for a negative mass or an inertia with a negative principal moment; return a warning
+    for a singular inertia (point mass, zero thickness) or one that violates the triangle
+    inequality a + b ≥ c of the principal moments."""
+    inertial = link.inertial
+    mass = 0.0 if inertial is None or inertial.mass is None else float(inertial.mass)
+    element = f"link {link.name!r} <inertial>"
+    if not math.isfinite(mass):
+        raise _fail(path, f"{element}: <mass value={mass}/> is not a finite number; give the mass in kg")
+    if mass < 0:
+        raise _fail(path, f"{element}: <mass value={mass:g}/> is negative; give a mass >= 0 kg")
+    if inertial is None or mass == 0.0:
+        return None
+    I = _inertia_matrix(inertial)
+    if not np.all(np.isfinite(I)):
+        raise _fail(path, f"{element}: <inertia> has a non-finite entry; give finite ixx ... izz in kg m^2")
+    eig = np.linalg.eigvalsh(I)
+    moments = ", ".join(f"{e:.4g}" for e in eig)
+    tol = 1e-9 * max(abs(eig[-1]), 1e-300)
+    if eig[0] < -tol:
+        raise _fail(
+            path,
+            f"{element}: <inertia> is not positive definite (principal moments {moments} kg m^2); give ixx, iyy, "
+            "izz > 0 with products of inertia small enough that every principal moment is positive",
+        )
+    if eig[0] <= tol:
+        shape = "a point mass" if eig[-1] <= tol else "a body of zero thickness"
+        return f"{path}: {element}: <inertia> is singular ({shape}: principal moments {moments} kg m^2); simulated"
+    if eig[0] + eig[1] < eig[2] * (1 - 1e-9):
+        return (
+            f"{path}: {element}: principal moments {moments} kg m^2 violate the triangle inequality "
+            "(no rigid body has them); simulated as given"
+        )
+    return None
+
+
 def validate_urdf(path: str | Path) -> list[str]:
     """Check a URDF file; return its warnings, or raise :class:`RobotError` (one line).
 
     Errors: missing file, directory, empty file, not XML, malformed XML, XML that is not a URDF
-    (root is not ``<robot>``, or yourdfpy finds a missing required element or attribute, or a
-    joint names a link that does not exist), no movable joint, a negative or non-finite mass, an
-    inertia tensor that is not positive definite (for a link with mass), a floating or planar
-    joint (the base must be fixed). Warnings: inertias that
-    violate the triangle inequality (physically impossible but simulable), massless links moved
-    by a joint, mimic joints (simulated as independent joints).
+    (root is not ``<robot>``, an unnamed link or joint, a non-numeric attribute, a missing
+    required element or attribute as yourdfpy sees it, a joint naming a link that does not
+    exist), a floating or planar joint (the base must be fixed), no movable joint, a negative or
+    non-finite mass, an inertia tensor with a negative principal moment. Warnings: singular
+    inertias and inertias that violate the triangle inequality (physically impossible but
+    simulable), massless links moved by a joint, mimic joints (simulated as independent joints).
+    Whether the masses make M singular is checked on the model (:func:`check_mass_matrix`).
     """
     import yourdfpy
 
@@ -163,72 +223,13 @@ def validate_urdf(path: str | Path) -> list[str]:
         raise _fail(path, f"not a valid URDF: {first}; fix that element")
 
     robot = urdf.robot
-    links = {link.name: link for link in robot.links}
-    if not links:
-        raise _fail(path, "<robot> has no <link>; a URDF needs at least one link")
-    for joint in robot.joints:
-        for role, name in (("parent", joint.parent), ("child", joint.child)):
-            if name not in links:
-                raise _fail(path, f"joint {joint.name!r}: <{role} link={name!r}/> names no <link>; fix the link name")
-
-    for joint in robot.joints:
-        if joint.type in ("floating", "planar"):
-            raise _fail(
-                path,
-                f"joint {joint.name!r} is {joint.type}: gvc-sim simulates fixed-base arms whose joints are all "
-                "actuated; make it fixed (or revolute, continuous, prismatic)",
-            )
-    movable = [j for j in robot.joints if j.type in MOVABLE_JOINT_TYPES]
-    if not movable:
-        kinds = sorted({j.type for j in robot.joints}) or ["no joint at all"]
-        raise _fail(
-            path,
-            f"no movable joint ({', '.join(kinds)}); a fixed-base arm needs a revolute, continuous or prismatic joint",
-        )
-
-    warnings: list[str] = []
+    _check_structure(path, robot)
+    warnings = [w for w in (_check_inertial(path, link) for link in robot.links) if w]
+    moved_by = {j.child: j for j in robot.joints if j.type in MOVABLE_JOINT_TYPES}
     for link in robot.links:
-        inertial = link.inertial
-        mass = 0.0 if inertial is None or inertial.mass is None else float(inertial.mass)
-        element = f"link {link.name!r} <inertial>"
-        if not math.isfinite(mass):
-            raise _fail(path, f"{element}: <mass value={mass}/> is not a finite number; give the mass in kg")
-        if mass < 0:
-            raise _fail(path, f"{element}: <mass value={mass:g}/> is negative; give a mass >= 0 kg")
-        if inertial is None or mass == 0.0:
-            continue
-        I = _inertia_matrix(inertial)
-        if not np.all(np.isfinite(I)):
-            raise _fail(path, f"{element}: <inertia> has a non-finite entry; give finite ixx ... izz in kg m^2")
-        eig = np.linalg.eigvalsh(0.5 * (I + I.T))
-        tol = 1e-9 * max(abs(eig[-1]), 1e-300)
-        if eig[0] < -tol or not np.allclose(I, I.T, rtol=0, atol=tol):
-            raise _fail(
-                path,
-                f"{element}: <inertia> is not positive definite (principal moments "
-                f"{', '.join(f'{e:.3g}' for e in eig)} kg m^2); give ixx, iyy, izz > 0 with products of inertia "
-                "small enough that every principal moment is positive",
-            )
-        if eig[0] <= tol:
-            shape = "a point mass" if eig[-1] <= tol else "a body of zero thickness"
+        if link.name in moved_by and (link.inertial is None or not link.inertial.mass):
             warnings.append(
-                f"{path}: {element}: <inertia> is singular ({shape}: principal moments "
-                f"{', '.join(f'{e:.3g}' for e in eig)} kg m^2); simulated as given"
-            )
-            continue
-        a, b, c = eig
-        if a + b < c * (1 - 1e-9):
-            warnings.append(
-                f"{path}: {element}: principal moments {a:.4g}, {b:.4g}, {c:.4g} kg m^2 violate the triangle "
-                "inequality (no rigid body has them); simulated as given"
-            )
-    children = {j.child: j for j in robot.joints}
-    for link in robot.links:
-        joint = children.get(link.name)
-        massless = link.inertial is None or not link.inertial.mass
-        if massless and joint is not None and joint.type in MOVABLE_JOINT_TYPES:
-            warnings.append(
-                f"{path}: link {link.name!r} moved by joint {joint.name!r} has no mass; "
+                f"{path}: link {link.name!r} moved by joint {moved_by[link.name].name!r} has no mass; "
                 "fine if the links after it carry inertia"
             )
     for joint in robot.joints:

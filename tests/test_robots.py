@@ -240,3 +240,16 @@ def test_stock_name_wins_over_a_directory_of_that_name(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "ur5").mkdir()  # e.g. left by "gvc-sim ur5 --out ur5"
     assert load_robot("ur5").nv == 6
+
+
+def test_armature_and_damping_survive_loading_and_lock():
+    # talos_arm: rotor inertia × gear ratio² from its SRDF (example-robot-data's reading), URDF damping
+    reference = example_robot_data.load("talos_arm").model
+    assert np.any(reference.armature > 0) and np.any(reference.damping > 0)
+    r = load_robot("talos_arm")
+    np.testing.assert_array_equal(r.model.armature, reference.armature)
+    np.testing.assert_array_equal(r.model.damping, reference.damping)
+    locked = load_robot("talos_arm", lock=[r.joint_names[-1]])
+    keep = [reference.idx_vs[reference.getJointId(n)] for n in locked.joint_names]
+    np.testing.assert_array_equal(locked.model.armature, reference.armature[keep])
+    np.testing.assert_array_equal(locked.model.damping, reference.damping[keep])

@@ -38,9 +38,11 @@ class RobotError(ValueError):
 class Robot:
     """A fixed-base arm: Pinocchio model, its geometry, and where it came from.
 
-    ``q_reference`` is the configuration the default scenario starts from (the SRDF's reference
-    posture when the robot has one, else the neutral configuration); ``warnings`` are the
-    one-line remarks of the validation (physically doubtful but simulable data).
+    ``source`` is what :func:`load_robot` was given (a URDF path or a stock robot name), so
+    ``load_robot(robot.source, robot.locked)`` loads the same robot again; ``q_reference`` is the
+    configuration the default scenario starts from (the SRDF's reference posture when the robot
+    has one, else the neutral configuration); ``locked`` the joints frozen by ``lock``;
+    ``warnings`` the one-line remarks of the validation (physically doubtful but simulable data).
     """
 
     name: str
@@ -50,6 +52,7 @@ class Robot:
     collision_model: pin.GeometryModel
     q_reference: np.ndarray
     warnings: tuple[str, ...] = ()
+    locked: tuple[str, ...] = ()
 
     @property
     def nq(self) -> int:
@@ -434,7 +437,7 @@ def load_robot(spec: str | Path, lock: Sequence[str] = ()) -> Robot:
             warnings = [w.replace(source, label, 1) for w in validate_urdf(source)]
         except RobotError as exc:
             raise RobotError(str(exc).replace(source, label, 1)) from None
-        name = text
+        name = source = text
     elif not looks_like_file:
         raise _unknown_robot(text)
     else:
@@ -463,4 +466,5 @@ def load_robot(spec: str | Path, lock: Sequence[str] = ()) -> Robot:
         collision_model=collision,
         q_reference=q_ref,
         warnings=tuple(warnings),
+        locked=tuple(lock),
     )

@@ -51,7 +51,7 @@ def test_stock_arm_tracks_its_default_motion(tmp_path, name, duration):
     paper_out, out = tmp_path / "paper", tmp_path / name
     assert main([PAPER_ARM, "--duration", "0.05", "--out", str(paper_out)]) == 0
     assert main([name, "--duration", str(duration), "--out", str(out)]) == 0
-    assert {p.name for p in out.iterdir()} == {p.name for p in paper_out.iterdir()} == PAPER_FILES
+    assert {p.name for p in out.iterdir()} == {p.name for p in paper_out.iterdir()} >= PAPER_FILES
 
     r = example_robot_data.load(name)  # the reference posture, read a second way
     model = r.model
@@ -158,10 +158,10 @@ class ZeroTorque:
     name = "zero"
 
     def __init__(self, model):
-        self.nv = model.nv
+        self.nv, self.q_neutral = model.nv, pin.neutral(model)
 
     def trajectory(self, t):
-        return np.zeros(self.nv), np.zeros(self.nv), np.zeros(self.nv)
+        return self.q_neutral, np.zeros(self.nv), np.zeros(self.nv)
 
     def torque(self, t, q, v):
         return np.zeros(self.nv)

@@ -452,6 +452,7 @@ def load_robot(spec: str | Path, lock: Sequence[str] = ()) -> Robot:
         full = model
         model, (visual, collision) = pin.buildReducedModel(full, [visual, collision], ids, q_ref)
         q_ref = _reduced_reference(full, model, q_ref)
+        warnings = [w for w in warnings if not any(f"joint {name!r} mimics" in w for name in lock)]
         if model.nv == 0:
             raise RobotError(f"{label}: --lock {','.join(lock)} freezes every joint; leave at least one free")
     if model.nv == 0:

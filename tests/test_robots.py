@@ -253,3 +253,15 @@ def test_armature_and_damping_survive_loading_and_lock():
     keep = [reference.idx_vs[reference.getJointId(n)] for n in locked.joint_names]
     np.testing.assert_array_equal(locked.model.armature, reference.armature[keep])
     np.testing.assert_array_equal(locked.model.damping, reference.damping[keep])
+
+
+def test_from_repeats_a_locked_stock_run(tmp_path, capsys):
+    fingers = "panda_finger_joint1,panda_finger_joint2"
+    first, again = tmp_path / "first", tmp_path / "again"
+    assert main(["panda", "--lock", fingers, "--duration", "0.2", "--out", str(first), "--no-plots", "-q"]) == 0
+    assert "mimics" not in capsys.readouterr().err  # the mimic joint is frozen: nothing to warn about
+    assert main(["--from", str(first / "summary.json"), "--out", str(again), "--no-plots", "-q"]) == 0
+    a, b = (json.loads((d / "summary.json").read_text()) for d in (first, again))
+    assert a["robot"] == "panda" and a["lock"] == b["lock"] == fingers.split(",")
+    assert a["results"]["gvc"]["at"] == b["results"]["gvc"]["at"]
+    assert (first / "gvc.csv").read_text() == (again / "gvc.csv").read_text()

@@ -112,6 +112,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--format", choices=("png", "pdf", "svg"), default="png", help="file format of the figures (default png)"
     )
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors and warnings")
+    p.add_argument("--html", action="store_true", help="also write OUT/animation.html, a self-contained 3-D replay")
+    p.add_argument("--view", action="store_true", help="replay the run live in meshcat (127.0.0.1) until Ctrl-C")
+    p.add_argument("--speed", type=_positive, default=1.0, help="--view replay speed, 1 = real time (default 1)")
+    p.add_argument("--view-loops", type=int, default=None, help=argparse.SUPPRESS)  # tests: stop after N replays
     return p
 
 
@@ -379,6 +383,7 @@ def _written(paths: list[Path], out: Path, summary: Path | None) -> str:
         what = {
             ".csv": "every quantity at every step",
             ".json": "configuration and numbers",
+            ".html": "3-D replay of both controllers, opens offline in any browser",
         }.get(p.suffix, "the paper's " + p.stem.replace("figure", "Figure ") if p.stem.startswith("figure") else "")
         lines.append(f"  {_pad(p.name, 14)} {what}")
     if summary is not None:
@@ -444,6 +449,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from .plots import save_figures  # matplotlib is imported only when figures are made
 
             written += save_figures(results, args.out, args.format, t_f=scenario.t_f, label=robot.name)
+        if args.html:
+            from .view import write_html
+
+            written.append(write_html(robot, results, args.out / "animation.html"))
     except OSError as exc:
         print(
             f"gvc-sim: error: cannot write to {args.out} ({exc.strerror or exc}); choose another --out", file=sys.stderr
@@ -457,6 +466,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(format_table(summary))
         print()
         print(_written(written, args.out, args.out / "summary.json"))
+    if args.view:
+        from .view import serve
+
+        sys.stdout.flush()
+        serve(robot, results, speed=args.speed, loops=args.view_loops)
     return 0
 
 

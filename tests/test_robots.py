@@ -228,11 +228,13 @@ def test_scenario_file_sets_options_and_the_command_line_wins(tmp_path):
     toml = tmp_path / "run.toml"
     toml.write_text(
         'robot = "ur5"\nkd = 20\nlambda = [10, 10, 10, 10, 10, 10]\nduration = 0.2\ngoal = "0.1,0,0,0,0,0"\n'
+        "sampled = true\nno-plots = true\n"
     )
     out = tmp_path / "out"
     assert main(["--scenario", str(toml), "--duration", "0.1", "--out", str(out)]) == 0
     sc = json.loads((out / "summary.json").read_text())["scenario"]
     assert sc["kd"] == 20.0 and sc["lam"] == [10.0] * 6 and sc["duration"] == 0.1
+    assert sc["sampled"] is True and not list(out.glob("figure*"))  # flags: sampled, no-plots
     np.testing.assert_allclose(sc["goal"], [0.1, 0, 0, 0, 0, 0])
 
 

@@ -4,19 +4,21 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import shlex
 import sys
 import time
 import unicodedata
 from collections.abc import Sequence
+from difflib import get_close_matches
 from pathlib import Path
 
 import numpy as np
 
 from .gvc import ORDERINGS
 from .results import read_summary, write_results
-from .robot import Robot, RobotError, load_robot
-from .scenario import CONTROLLERS, Scenario, default_scenario, run
+from .robot import Robot, RobotError, list_stock_robots, load_robot
+from .scenario import CONTROLLERS, Scenario, default_scenario, from_coordinates, run, stable_dt
 from .simulate import SimulationDiverged, SimulationResult
 
 REPORT_TIMES = (0.5, 1.0, 1.5, 2.0, 3.0)
@@ -27,6 +29,11 @@ class UsageError(ValueError):
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        # "--goal -2.8,1.0": a comma list starting with a minus sign is a value, not an option
+        self._negative_number_matcher = re.compile(r"^-\.?\d[\d.eE+-]*(,[-+]?[\d.eE+-]*)*$")
+
     def error(self, message: str) -> None:  # one line, exit 2, no usage dump
         self.exit(2, f"{self.prog}: error: {message}; see {self.prog} --help\n")
 
@@ -51,6 +58,13 @@ def _positive(text: str) -> float:
     return value
 
 
+def _names(text: str) -> tuple[str, ...]:
+    names = tuple(x.strip() for x in text.split(",") if x.strip())
+    if not names:
+        raise argparse.ArgumentTypeError(f"{text!r} names no joint; give JOINT[,JOINT...]")
+    return names
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="gvc-sim",
@@ -58,8 +72,18 @@ def build_parser() -> argparse.ArgumentParser:
         "sliding-mode controllers and compare them. Defaults reproduce Section 4 of the paper.",
     )
     p.add_argument(
-        "robot", nargs="?", help="URDF file of a fixed-base arm, e.g. robots/yasukawa.urdf (optional with --from)"
+        "robot",
+        nargs="?",
+        help="URDF file of a fixed-base arm (e.g. robots/yasukawa.urdf) or a stock robot name (e.g. ur5, panda); "
+        "optional with --from",
     )
+    p.add_argument("--list-robots", action="store_true", help="list the stock fixed-base robots that load, and exit")
+    p.add_argument(
+        "--scenario", type=Path, metavar="FILE.toml", help="TOML file of options by their CLI names (CLI wins)"
+    )
+    p.add_argument("--lock", type=_names, metavar="JOINT[,JOINT...]", help="freeze these joints (e.g. a gripper)")
+    p.add_argument("--start", type=_numbers, help="start coordinates, one per joint velocity (rad, m for prismatic)")
+    p.add_argument("--goal", type=_numbers, help="goal coordinates, one per joint velocity (rad, m for prismatic)")
     p.add_argument(
         "--from",
         dest="from_",
@@ -70,7 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", choices=(*CONTROLLERS, "both"), help="which controller(s) to run (default both)")
     p.add_argument("--kd", type=_numbers, help="K_D diagonal: one value or one per joint (default 9)")
     p.add_argument("--lambda", dest="lam", type=_numbers, help="Λ diagonal: one value or one per joint (default 12)")
-    p.add_argument("--dt", type=_positive, help="RK4 step in s (default 0.005)")
+    p.add_argument("--dt", type=_positive, help="RK4 step in s (default 0.005, smaller when the arm's gains need it)")
     p.add_argument("--duration", type=_positive, help="simulated time in s (default 3)")
     p.add_argument(
         "--ordering", choices=ORDERINGS, help="GVC factorization ordering (default loduha-ravani, the paper's)"
@@ -105,10 +129,27 @@ def _gain(values: tuple[float, ...] | None, name: str, n: int) -> float | tuple[
     return values[0] if len(values) == 1 else values
 
 
+def _configuration(values: tuple[float, ...] | None, name: str, robot: Robot) -> tuple[float, ...] | None:
+    if values is None:
+        return None
+    if len(values) != robot.nv:
+        raise UsageError(
+            f"--{name} has {len(values)} values for the {robot.nv} joint coordinates of {robot.name} "
+            f"({', '.join(robot.joint_names)}); give {robot.nv}"
+        )
+    return tuple(from_coordinates(robot.model, values).tolist())
+
+
 def configure(args: argparse.Namespace, robot: Robot, base: Scenario | None = None) -> Scenario:
-    """The scenario of a command line: ``base`` (default: the robot's) with the options given."""
+    """The scenario of a command line: ``base`` (default: the robot's) with the options given.
+
+    Without ``--dt`` (and without a recorded run) the step is the paper's 0.005 s, made smaller
+    when the arm and the gains need it (:func:`gvc_pin.scenario.stable_dt`; never for the
+    paper's arm and gains)."""
     n = robot.nv
-    return (base or default_scenario(robot)).with_(
+    scenario = (base or default_scenario(robot)).with_(
+        start=_configuration(args.start, "start", robot),
+        goal=_configuration(args.goal, "goal", robot),
         kd=_gain(args.kd, "kd", n),
         lam=_gain(args.lam, "lambda", n),
         dt=args.dt,
@@ -116,6 +157,69 @@ def configure(args: argparse.Namespace, robot: Robot, base: Scenario | None = No
         ordering=args.ordering,
         sampled=args.sampled,
     )
+    if args.dt is None and base is None:
+        scenario = scenario.with_(dt=stable_dt(robot.model, (scenario.start, scenario.goal), scenario.kd))
+    return scenario
+
+
+def _given(argv: Sequence[str]) -> set[str]:
+    """The destinations of the options (and ROBOT) given on the command line itself."""
+    p = build_parser()
+    for action in p._actions:
+        action.default = argparse.SUPPRESS
+    return set(vars(p.parse_args(argv)))
+
+
+def apply_scenario_file(args: argparse.Namespace, parser: argparse.ArgumentParser, given: set[str]) -> None:
+    """Fill the options not ``given`` on the command line from ``args.scenario`` (a TOML table
+    of CLI option names, e.g. ``kd = 9``, ``lambda = [12, 12, 12]``, ``start = "0,0.5,1"``)."""
+    if args.scenario is None:
+        return
+    path = args.scenario
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+    try:
+        table = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise UsageError(f"--scenario {path}: no such file; give a TOML file of options") from None
+    except IsADirectoryError:
+        raise UsageError(f"--scenario {path}: is a directory; give a TOML file of options") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise UsageError(f"--scenario {path}: not valid TOML ({exc}); fix the file") from None
+    actions = {a.dest: a for a in parser._actions if a.dest not in ("help", "scenario", "list_robots")}
+    by_name = {a.option_strings[0][2:] if a.option_strings else a.dest: a for a in actions.values()}
+    for key, value in table.items():
+        action = by_name.get(key.replace("_", "-")) or by_name.get(key)
+        if action is None:
+            close = get_close_matches(key, list(by_name), n=3)
+            hint = f"did you mean {', '.join(close)}? " if close else ""
+            raise UsageError(f"--scenario {path}: unknown option {key!r}; {hint}use the CLI option names")
+        if action.dest in given:
+            continue  # the command line wins
+        if action.nargs == 0:  # a flag: --sampled, --no-plots, --quiet, ...
+            if not isinstance(value, bool):
+                raise UsageError(f"--scenario {path}: {key} must be true or false, got {value!r}")
+            setattr(args, action.dest, value)
+            continue
+        text = ",".join(map(str, value)) if isinstance(value, list) else str(value)
+        try:
+            converted = action.type(text) if action.type else text
+        except argparse.ArgumentTypeError as exc:
+            raise UsageError(f"--scenario {path}: {key}: {exc}") from None
+        if action.choices is not None and converted not in action.choices:
+            raise UsageError(f"--scenario {path}: {key} = {value!r}; choose one of {', '.join(action.choices)}")
+        setattr(args, action.dest, converted)
+
+
+def list_robots() -> str:
+    """The ``--list-robots`` table: name, joints (nv) and URDF file of each stock robot."""
+    rows = list_stock_robots()
+    width = max(len(r.name) for r in rows)
+    lines = [f"{'name':<{width}}  nv  urdf"]
+    lines += [f"{r.name:<{width}}  {r.nv:>2}  {Path(r.urdf).name}" for r in rows]
+    return "\n".join(lines)
 
 
 def summarize(results: dict[str, SimulationResult], scenario: Scenario) -> dict:
@@ -259,10 +363,14 @@ def _describe(robot: Robot, scenario: Scenario, steps: int) -> str:
     gains = f"K_D = {_fmt(scenario.kd)}, Λ = {_fmt(scenario.lam)}"
     mode = "torque held over each step" if scenario.sampled else "controller at every RK4 stage"
     return (
-        f"{robot.name} ({robot.source}): {robot.nv} joints; quintic in t_f = {scenario.t_f:g} s, start offset "
+        f"{robot.name} ({_origin(robot)}): {robot.nv} joints; quintic in t_f = {scenario.t_f:g} s, start offset "
         f"{_fmt(scenario.offset)} rad; {gains}\nRK4, {steps} steps of {scenario.dt:g} s ({mode}), "
         f"GVC ordering {scenario.ordering}"
     )
+
+
+def _origin(robot: Robot) -> str:
+    return "example-robot-data" if robot.source == robot.name else robot.source
 
 
 def _fmt(value: float | tuple[float, ...]) -> str:
@@ -285,13 +393,22 @@ def _written(paths: list[Path], out: Path, summary: Path | None) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.list_robots:
+        print(list_robots())
+        return 0
     bar = None
     try:
+        apply_scenario_file(args, parser, _given(argv))
         record = None if args.from_ is None else read_summary(args.from_)
         if args.robot is None and record is None:
-            raise UsageError("give a ROBOT (a URDF file, e.g. robots/yasukawa.urdf) or --from DIR/summary.json")
-        robot = load_robot(args.robot or record.robot_path())
+            raise UsageError(
+                "give a ROBOT (a URDF file, e.g. robots/yasukawa.urdf, or a stock robot name, see "
+                "gvc-sim --list-robots) or --from DIR/summary.json"
+            )
+        lock = args.lock if args.lock is not None or record is None else tuple(record.doc.get("lock") or ())
+        robot = load_robot(args.robot or record.robot_path(), lock=lock or ())
         if record is not None:
             for warning in record.warnings(check_robot=args.robot is None):
                 print(f"gvc-sim: warning: {warning}", file=sys.stderr)
@@ -311,7 +428,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             chosen = CONTROLLERS if record is None else record.controllers
         bar = None if args.quiet else ProgressBar(scenario.duration, chosen)
-        results = run(robot, scenario, chosen, progress=bar)
+        with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is reported by SimulationDiverged
+            results = run(robot, scenario, chosen, progress=bar)
     except (RobotError, UsageError, ValueError, SimulationDiverged) as exc:
         if bar is not None:
             bar.close()
@@ -340,6 +458,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"gvc-sim: error: cannot write to {args.out} ({exc.strerror or exc}); choose another --out", file=sys.stderr
         )
         return 2
+    for warning in robot.warnings:  # after a run that worked: a failure gets its one line alone
+        print(f"gvc-sim: warning: {warning}", file=sys.stderr)
     if not args.quiet:
         print(_describe(robot, scenario, len(results[chosen[0]].t) - 1))
         print()

@@ -105,6 +105,8 @@ class SlidingModeController:
         self._zero = np.zeros(model.nv)
         self._euclidean = model.nq == model.nv
         self._t_ref, self._ref = float("nan"), None
+        self._damping = model.damping.copy()  # joint damping D θ̇ of the model, compensated
+        self._damped = bool(np.any(self._damping != 0))
 
     def _reference(self, t: float):
         """trajectory(t), remembered for the next call (RK4 asks for each stage time twice)."""
@@ -121,7 +123,8 @@ class SlidingModeController:
         return q_d, v_d, a_d, e, v_d - v
 
     def _feedforward(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(M θ̈_r + C(θ, θ̇) θ̇_r + G, s) with two RNEA calls and no dense C.
+        """(M θ̈_r + C(θ, θ̇) θ̇_r + G + D θ̇, s) with two RNEA calls and no dense C; D θ̇
+        compensates the model's joint damping (zero for the paper's arm).
 
         With θ̇_r = θ̇ + s: C(θ, θ̇) θ̇_r is the polarization of the quadratic form c(x) = C(θ, x) x,
         c(θ̇ + s/2) − c(s/2), so M θ̈_r + C θ̇_r + G = rnea(θ, θ̇ + s/2, θ̈_r) − rnea₀(θ, s/2, 0).
@@ -132,6 +135,8 @@ class SlidingModeController:
         half_s = 0.5 * s
         ff = pin.rnea(self.model, self.data, q, v + half_s, a_r)
         ff -= pin.rnea(self._model0, self._data0, q, half_s, self._zero)
+        if self._damped:  # the plant feels τ − D θ̇ (simulate.py); the law adds D θ̇ back
+            ff += self._damping * v
         return ff, s
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract

@@ -260,7 +260,7 @@ def figure4(
     ref = _first(gvc, classical)
     t_f = _end_of_motion(ref, t_f)
     fig, (a, b, c, d) = _new_figure(_title(4, "transformation norm, phase curves and kinetic energy", label))
-    n = ref.q.shape[1]
+    n = ref.e.shape[1]  # velocity coordinates: nq > nv with continuous joints
     has_gvc = gvc is not None and gvc.u is not None
 
     if has_gvc:

@@ -61,6 +61,7 @@ def configuration(robot: Robot, scenario: Scenario, controllers: tuple[str, ...]
         "robot_sha256": sha256(source),
         "robot_name": robot.name,
         "joints": robot.joint_names,
+        "lock": list(getattr(robot, "locked", ())),
         "scenario": scenario.as_dict(),
         "controllers": list(controllers),
         "trajectory": {

@@ -15,7 +15,9 @@ from typing import Protocol
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 
+from .dynamics import joint_torque
 from .trajectory import Trajectory
 
 
@@ -150,6 +152,12 @@ def _joint_of(model: pin.Model, index: int) -> str:
     return f"#{index}"
 
 
+def _failing_pivot(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray) -> int:
+    """Velocity index of the first vanishing Cholesky pivot of M(q), else that of the fastest joint."""
+    _, info = lapack.dpotrf(pin.crba(model, data, q), lower=0)
+    return info - 1 if info > 0 else int(np.argmax(np.abs(v)))
+
+
 def _time_grid(duration: float, dt: float) -> np.ndarray:
     if not (np.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be a positive number of seconds, got {dt}")
@@ -174,7 +182,8 @@ def simulate(
     ``model`` is the plant (it may differ from the controller's model, for robustness
     studies). By default the controller is evaluated at every RK4 stage, as a continuous
     controller; ``sampled=True`` holds the torque of the step's start over the whole step.
-    Positions are advanced with ``pin.integrate``. Raises :class:`SimulationDiverged` when the
+    Positions are advanced with ``pin.integrate``. The joints feel τ − D θ̇, D = ``model.damping``
+    (the URDF's ``<dynamics damping>``; ABA does not apply it itself). Raises :class:`SimulationDiverged` when the
     state stops being finite or M stops being positive definite.
     """
     t = _time_grid(duration, dt)
@@ -185,6 +194,12 @@ def simulate(
         raise ValueError(f"q0 needs {nq} values and v0 {nv}; got {q.size} and {v.size}")
     data = model.createData()
     aba, integrate, torque = pin.aba, pin.integrate, controller.torque
+    damping = model.damping.copy()
+    if np.any(damping != 0):
+
+        def aba(model, data, q, v, tau):  # the plant: θ̈ = ABA(θ, θ̇, τ − D θ̇), D the URDF's joint damping
+            return pin.aba(model, data, q, v, joint_torque(damping, v, tau))
+
     Q, V, TAU = np.empty((n, nq)), np.empty((n, nv)), np.empty((n, nv))
 
     start = time.perf_counter()
@@ -212,7 +227,7 @@ def simulate(
         k, tk = n - 1, float(t[-1])
         Q[k], V[k], TAU[k] = q, v, torque(tk, q, v)
     except np.linalg.LinAlgError as exc:
-        raise SimulationDiverged(tk, _joint_of(model, int(np.argmax(np.abs(v)))), str(exc)) from None
+        raise SimulationDiverged(tk, _joint_of(model, _failing_pivot(model, data, q, v)), str(exc)) from None
     wall_time = time.perf_counter() - start
 
     # everything else is a function of the recorded states, computed once per step

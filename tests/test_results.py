@@ -31,6 +31,12 @@ def paper():
     return run(load_robot(URDF), paper_scenario())
 
 
+def paper_data_warnings_removed(err: str) -> str:
+    """stderr without the two warnings every run of the paper's arm gets (issue #5): its links 1
+    and 3 violate the triangle inequality of the principal moments."""
+    return "".join(line for line in err.splitlines(keepends=True) if "violate the triangle inequality" not in line)
+
+
 def gvc_sim(*argv: str | Path) -> int:
     """``gvc-sim argv`` in-process; argparse errors exit through SystemExit."""
     try:
@@ -137,7 +143,7 @@ def test_from_finds_a_relative_robot_and_warns_when_it_changed(tmp_path, monkeyp
 
     monkeypatch.chdir(tmp_path)  # elsewhere: the recorded absolute path is used
     assert gvc_sim("--from", project / "results" / "summary.json", "--out", "again", "--no-plots", "-q") == 0
-    assert capsys.readouterr().err == ""
+    assert paper_data_warnings_removed(capsys.readouterr().err) == ""
     with (project / "robots" / "arm.urdf").open("a") as fh:
         fh.write("<!-- edited -->\n")
     assert gvc_sim("--from", project / "results" / "summary.json", "--out", "again", "--no-plots", "-q") == 0
@@ -190,7 +196,7 @@ def test_report_on_a_pipe_table_marks_the_smaller_value_and_no_progress_bar(tmp_
     out = tmp_path / "run"
     assert gvc_sim(URDF, "--out", out, "--no-plots") == 0
     captured = capsys.readouterr()
-    assert captured.err == ""  # not a terminal: no progress bar
+    assert paper_data_warnings_removed(captured.err) == ""  # not a terminal: no progress bar
     lines = captured.out.splitlines()
     rows = [ln for ln in lines if "e-" in ln or "e+" in ln]
     assert len(rows) == 15  # 3 quantities at t = 0.5, 1, 1.5, 2, 3 s

@@ -40,6 +40,22 @@ def median_us(fn: Callable[[], object], repeat: int = 7, min_time: float = 0.02)
     return 1e6 * statistics.median(samples)
 
 
+def stage_times(scenario: Scenario):
+    """The times at which RK4 asks the controller for a torque (t, t+h/2, t+h/2, t+h, ...),
+    cycled over the motion, so per-call timings see what the simulator sees."""
+    h = scenario.dt
+    ks = np.arange(int(scenario.t_f / h)) * h
+    seq = np.column_stack([ks, ks + h / 2, ks + h / 2, ks + h]).ravel().tolist()
+    while True:
+        yield from seq
+
+
+def torque_us(controller, scenario: Scenario, q: np.ndarray, v: np.ndarray) -> float:
+    """µs per torque evaluation at the RK4 stage times of ``scenario``."""
+    ts = stage_times(scenario)
+    return median_us(lambda: controller.torque(next(ts), q, v))
+
+
 def raw_calls(model: pin.Model, q: np.ndarray, v: np.ndarray) -> dict[str, float]:
     """µs per call of the Pinocchio algorithms the controllers and the plant use."""
     data = model.createData()
@@ -119,8 +135,7 @@ def bench(robot: Robot, scenario: Scenario) -> dict[str, dict[str, float]]:
         "gvc (loduha-ravani)": GVC(model, trajectory, scenario.kd, scenario.lam, "loduha-ravani"),
         "gvc (jain-rodriguez)": GVC(model, trajectory, scenario.kd, scenario.lam, "jain-rodriguez"),
     }
-    ts = iter(np.linspace(0.0, scenario.t_f, 1 << 20))  # a new time at every call: no memo hits
-    per_call = {name: median_us(lambda c=c: c.torque(next(ts), q, v)) for name, c in controllers.items()}
+    per_call = {name: torque_us(c, scenario, q, v) for name, c in controllers.items()}
 
     steps = len(np.arange(round(scenario.duration / scenario.dt) + 1)) - 1
     job = []
@@ -153,6 +168,59 @@ def bench(robot: Robot, scenario: Scenario) -> dict[str, dict[str, float]]:
         },
         "ratios": ratios,
     }
+
+
+def scaling_row(robot: Robot, scenario: Scenario, steps: int = 200) -> dict[str, float]:
+    """One row of ``--bench-scaling``: µs per call and per RK4 step (``steps`` steps of the
+    robot's default scenario, controller at every stage)."""
+    model = robot.model
+    q0, _ = scenario.initial_state(model)
+    v = np.full(model.nv, 0.7)
+    raw = raw_calls(model, q0, v)
+    trajectory = scenario.trajectory(model)
+    cl = Classical(model, trajectory, scenario.kd, scenario.lam)
+    gvc = GVC(model, trajectory, scenario.kd, scenario.lam, scenario.ordering)
+    short = scenario.with_(duration=steps * scenario.dt)
+    step = {
+        name: statistics.median(r.wall_time for r in (run(robot, short, (name,))[name] for _ in range(3)))
+        for name in ("classical", "gvc")
+    }
+    as_written = raw["crba"] + raw["computeCoriolisMatrix"] + raw["computeGeneralizedGravity"]
+    row = {
+        "nv": float(model.nv),
+        "crba+C+G+chol": as_written + raw["cholesky.decompose"],
+        "aba": raw["aba"],
+        "classical": torque_us(cl, scenario, q0, v),
+        "gvc": torque_us(gvc, scenario, q0, v),
+    }
+    row["gvc/raw"] = row["gvc"] / row["crba+C+G+chol"]
+    row["RK4 step CL"] = step["classical"] / steps * 1e6
+    row["RK4 step GVC"] = step["gvc"] / steps * 1e6
+    return row
+
+
+def bench_scaling(paper_arm: str | None = None) -> str:
+    """``gvc-sim --bench-scaling``: the paper's arm, ur5, panda without fingers and a 30-link chain."""
+    from .robot import load_robot
+    from .scenario import default_scenario
+
+    robots = [load_robot(paper_arm)] if paper_arm else []
+    robots += [load_robot("ur5"), load_robot("panda", lock=("panda_finger_joint1", "panda_finger_joint2"))]
+    robots.append(chain_robot(30))
+    return format_scaling({r.name: scaling_row(r, default_scenario(r)) for r in robots})
+
+
+def format_scaling(rows: dict[str, dict[str, float]]) -> str:
+    """The ``--bench-scaling`` table, µs against nv."""
+    cols = list(next(iter(rows.values())))
+    lines = [
+        "µs per call (torque: one evaluation of the law; RK4 step: 4 stages with ABA), medians",
+        f"{'robot':<12}" + "".join(f"{c:>15}" for c in cols),
+    ]
+    for name, row in rows.items():
+        cells = "".join(f"{row[c]:>15.0f}" if c == "nv" else f"{row[c]:>15.2f}" for c in cols)
+        lines.append(f"{name:<12}{cells}")
+    return "\n".join(lines)
 
 
 def format_bench(robot: Robot, table: dict[str, dict[str, float]]) -> str:

@@ -107,6 +107,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", type=Path, default=Path("results"), help="output directory (default results/)")
     p.add_argument("--bench", action="store_true", help="time the controllers, an RK4 step and raw Pinocchio calls")
+    p.add_argument(
+        "--bench-scaling",
+        action="store_true",
+        help="time the controllers against nv: the paper's arm, ur5, panda (no fingers) and a 30-link chain",
+    )
     p.add_argument("--no-plots", action="store_true", help="do not write figure2-4")
     p.add_argument(
         "--format", choices=("png", "pdf", "svg"), default="png", help="file format of the figures (default png)"
@@ -397,6 +402,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.list_robots:
         print(list_robots())
+        return 0
+    if args.bench_scaling:
+        from .bench import bench_scaling
+
+        paper_arm = Path(__file__).resolve().parents[1] / "robots" / "yasukawa.urdf"
+        print(bench_scaling(str(paper_arm) if paper_arm.is_file() else None))
         return 0
     bar = None
     try:

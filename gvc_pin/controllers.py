@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import lapack
+from scipy.linalg import blas, lapack
 
 from .dynamics import without_gravity
 from .gvc import ORDERINGS, Factorization, Ordering, coriolis, factor
@@ -129,7 +129,9 @@ class SlidingModeController:
         With θ̇_r = θ̇ + s: C(θ, θ̇) θ̇_r is the polarization of the quadratic form c(x) = C(θ, x) x,
         c(θ̇ + s/2) − c(s/2), so M θ̈_r + C θ̇_r + G = rnea(θ, θ̇ + s/2, θ̈_r) − rnea₀(θ, s/2, 0).
         """
-        _, _, a_d, e, ev = self.tracking_errors(t, q, v)
+        q_d, v_d, a_d = self._reference(t)
+        e = q_d - q if self._euclidean else pin.difference(self.model, q, q_d)
+        ev = v_d - v
         s = ev + self.Lambda * e
         a_r = a_d + self.Lambda * ev
         half_s = 0.5 * s
@@ -189,7 +191,7 @@ class GVC(SlidingModeController):
             if info:
                 raise np.linalg.LinAlgError(f"M is not positive definite (pivot {info})")
             r = R.diagonal()
-            return R.T @ (self.K_D / (r * r) * (R @ s))
+            return blas.dtrmv(R, self.K_D / (r * r) * blas.dtrmv(R, s), trans=1)  # Rᵀ (K_D/N) R s
         U = pin.cholesky.decompose(self.model, self.data)  # M = U D Uᵀ, tree-sparse
         if self.data.D.min() <= 0:
             raise np.linalg.LinAlgError("M is not positive definite")

@@ -114,8 +114,9 @@ def default_goal(model: pin.Model, q_start: np.ndarray) -> np.ndarray:
             step[j.idx_v] = DEFAULT_STEP_PRISMATIC
     iq, iv = _scalar_joints(model)
     lo, hi = model.lowerPositionLimit[iq], model.upperPositionLimit[iq]
-    finite = np.isfinite(lo) & np.isfinite(hi) & (hi > lo) & (hi - lo < 1e10)
-    margin = np.where(finite, LIMIT_MARGIN * (hi - lo), 0.0)
+    span = np.where(np.isfinite(lo) & np.isfinite(hi), hi, 0.0) / 2 - np.where(np.isfinite(lo), lo, 0.0) / 2
+    finite = np.isfinite(lo) & np.isfinite(hi) & (span > 0) & (span < 5e9)  # "no limit" is often ±1.8e308
+    margin = np.where(finite, 2 * LIMIT_MARGIN * span, 0.0)
     a, b = np.where(finite, lo + margin, -np.inf), np.where(finite, hi - margin, np.inf)
     x, d = np.asarray(q_start, dtype=float)[iq], step[iv]
     forward, backward = x + d <= b, x - d >= a

@@ -10,63 +10,71 @@ from __future__ import annotations
 
 import statistics
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import pinocchio as pin
 
 from .controllers import GVC, Classical
 from .robot import Robot
-from .scenario import Scenario, run
+from .scenario import CONTROLLERS, Scenario, run
 
 RAW_CALLS = ("crba", "computeCoriolisMatrix", "computeGeneralizedGravity", "rnea", "aba", "cholesky.decompose")
 
 
-def median_us(fn: Callable[[], object], repeat: int = 7, min_time: float = 0.02) -> float:
-    """Median over ``repeat`` batches of the time of one call, in µs (batches of >= min_time s)."""
-    number, start = 1, time.perf_counter()
-    fn()
-    while time.perf_counter() - start < min_time:  # calibrate the batch size
+def _batch(fn: Callable[[], object], min_time: float) -> int:
+    """Calls per batch so that a batch lasts at least ``min_time`` seconds."""
+    number = 1
+    while True:
+        start = time.perf_counter()
+        for _ in range(number):
+            fn()
+        if time.perf_counter() - start >= min_time:
+            return number
         number *= 2
-        start = time.perf_counter()
-        for _ in range(number):
-            fn()
-    samples = []
+
+
+def median_us(fns: dict[str, Callable[[], object]], repeat: int = 15, min_time: float = 0.005) -> dict[str, float]:
+    """µs per call of each function: the median over ``repeat`` rounds, each round timing one
+    batch of every function in turn (so a slow spell of the machine hits all of them alike)."""
+    batches = {name: _batch(fn, min_time) for name, fn in fns.items()}
+    samples: dict[str, list[float]] = {name: [] for name in fns}
     for _ in range(repeat):
-        start = time.perf_counter()
-        for _ in range(number):
-            fn()
-        samples.append((time.perf_counter() - start) / number)
-    return 1e6 * statistics.median(samples)
+        for name, fn in fns.items():
+            number = batches[name]
+            start = time.perf_counter()
+            for _ in range(number):
+                fn()
+            samples[name].append((time.perf_counter() - start) / number)
+    return {name: 1e6 * statistics.median(x) for name, x in samples.items()}
 
 
-def stage_times(scenario: Scenario):
+def stage_times(scenario: Scenario) -> Iterator[float]:
     """The times at which RK4 asks the controller for a torque (t, t+h/2, t+h/2, t+h, ...),
     cycled over the motion, so per-call timings see what the simulator sees."""
     h = scenario.dt
-    ks = np.arange(int(scenario.t_f / h)) * h
+    ks = np.arange(max(int(scenario.t_f / h), 1)) * h
     seq = np.column_stack([ks, ks + h / 2, ks + h / 2, ks + h]).ravel().tolist()
     while True:
         yield from seq
 
 
-def torque_us(controller, scenario: Scenario, q: np.ndarray, v: np.ndarray) -> float:
-    """µs per torque evaluation at the RK4 stage times of ``scenario``."""
+def _torque_call(controller, scenario: Scenario, q: np.ndarray, v: np.ndarray) -> Callable[[], object]:
     ts = stage_times(scenario)
-    return median_us(lambda: controller.torque(next(ts), q, v))
+    return lambda: controller.torque(next(ts), q, v)
 
 
-def raw_calls(model: pin.Model, q: np.ndarray, v: np.ndarray) -> dict[str, float]:
-    """µs per call of the Pinocchio algorithms the controllers and the plant use."""
+def _raw_calls(model: pin.Model, q: np.ndarray, v: np.ndarray) -> dict[str, Callable[[], object]]:
+    """The Pinocchio algorithms the controllers and the plant use, ready to time."""
     data = model.createData()
     pin.crba(model, data, q)
     return {
-        "crba": median_us(lambda: pin.crba(model, data, q)),
-        "computeCoriolisMatrix": median_us(lambda: pin.computeCoriolisMatrix(model, data, q, v)),
-        "computeGeneralizedGravity": median_us(lambda: pin.computeGeneralizedGravity(model, data, q)),
-        "rnea": median_us(lambda: pin.rnea(model, data, q, v, v)),
-        "aba": median_us(lambda: pin.aba(model, data, q, v, v)),
-        "cholesky.decompose": median_us(lambda: pin.cholesky.decompose(model, data)),
+        "crba": lambda: pin.crba(model, data, q),
+        "computeCoriolisMatrix": lambda: pin.computeCoriolisMatrix(model, data, q, v),
+        "computeGeneralizedGravity": lambda: pin.computeGeneralizedGravity(model, data, q),
+        "rnea": lambda: pin.rnea(model, data, q, v, v),
+        "aba": lambda: pin.aba(model, data, q, v, v),
+        "cholesky.decompose": lambda: pin.cholesky.decompose(model, data),
     }
 
 
@@ -127,44 +135,48 @@ def bench(robot: Robot, scenario: Scenario) -> dict[str, dict[str, float]]:
     """The table of ``gvc-sim --bench``: per-call costs (µs) and their ratios."""
     model = robot.model
     trajectory = scenario.trajectory(model)
-    q0, _ = scenario.initial_state(model)
-    q, v = q0, np.full(model.nv, 0.7)
-    raw = raw_calls(model, q, v)
+    q, _ = scenario.initial_state(model)
+    v = np.full(model.nv, 0.7)
     controllers = {
         "classical": Classical(model, trajectory, scenario.kd, scenario.lam),
         "gvc (loduha-ravani)": GVC(model, trajectory, scenario.kd, scenario.lam, "loduha-ravani"),
         "gvc (jain-rodriguez)": GVC(model, trajectory, scenario.kd, scenario.lam, "jain-rodriguez"),
     }
-    per_call = {name: torque_us(c, scenario, q, v) for name, c in controllers.items()}
+    timed = median_us(
+        {**_raw_calls(model, q, v), **{name: _torque_call(c, scenario, q, v) for name, c in controllers.items()}}
+    )
+    raw = {name: timed[name] for name in RAW_CALLS}
+    per_call = {name: timed[name] for name in controllers}
 
     steps = len(np.arange(round(scenario.duration / scenario.dt) + 1)) - 1
-    job = []
-    for _ in range(3):
+    ours, naive, loop = [], [], []
+    for _ in range(3):  # interleaved, like the per-call timings
         start = time.perf_counter()
         results = run(robot, scenario)
-        job.append(time.perf_counter() - start)
-    loop = {name: r.wall_time / steps * 1e6 for name, r in results.items()}
-    naive = statistics.median(sum(naive_run(model, scenario).values()) for _ in range(3))
-    ours = statistics.median(job)
+        ours.append(time.perf_counter() - start)
+        loop.append({name: r.wall_time / steps * 1e6 for name, r in results.items()})
+        naive.append(sum(naive_run(model, scenario).values()))
+    rk4 = {name: statistics.median(x[name] for x in loop) for name in loop[0]}
+    ours_step = statistics.median(ours) / (2 * steps) * 1e6
+    naive_step = statistics.median(naive) / (2 * steps) * 1e6
 
     as_written = raw["crba"] + raw["computeCoriolisMatrix"] + raw["computeGeneralizedGravity"]
-    made = {"classical": 2 * raw["rnea"], "gvc": 2 * raw["rnea"] + raw["crba"]}
+    gvc = per_call["gvc (loduha-ravani)"]
     ratios = {
         "classical / (crba + Coriolis + gravity)": per_call["classical"] / as_written,
-        "classical / (2 rnea), the calls it makes": per_call["classical"] / made["classical"],
-        "gvc / (crba + Coriolis + gravity + decompose)": per_call["gvc (loduha-ravani)"]
-        / (as_written + raw["cholesky.decompose"]),
-        "gvc / (2 rnea + crba), the calls it makes": per_call["gvc (loduha-ravani)"] / made["gvc"],
-        "RK4 step gvc / (4 aba)": loop["gvc"] / (4 * raw["aba"]),
-        "gvc-sim run / naive loop, per simulated step": ours / naive,
+        "classical / (2 rnea), the calls it makes": per_call["classical"] / (2 * raw["rnea"]),
+        "gvc / (crba + Coriolis + gravity + decompose)": gvc / (as_written + raw["cholesky.decompose"]),
+        "gvc / (2 rnea + crba), the calls it makes": gvc / (2 * raw["rnea"] + raw["crba"]),
+        "RK4 step gvc / (4 aba)": rk4["gvc"] / (4 * raw["aba"]),
+        "gvc-sim run / naive loop, per simulated step": ours_step / naive_step,
     }
     return {
         "raw Pinocchio call [µs]": raw,
-        "torque evaluation [µs]": per_call,
-        "RK4 step, controller at every stage [µs]": {f"{k}": x for k, x in loop.items()},
+        "torque evaluation at the RK4 stage times [µs]": per_call,
+        "RK4 step, controller at every stage [µs]": rk4,
         "per simulated step, both controllers, everything recorded [µs]": {
-            "gvc-sim run": ours / (2 * steps) * 1e6,
-            "naive loop": naive / (2 * steps) * 1e6,
+            "gvc-sim run": ours_step,
+            "naive loop": naive_step,
         },
         "ratios": ratios,
     }
@@ -174,29 +186,35 @@ def scaling_row(robot: Robot, scenario: Scenario, steps: int = 200) -> dict[str,
     """One row of ``--bench-scaling``: µs per call and per RK4 step (``steps`` steps of the
     robot's default scenario, controller at every stage)."""
     model = robot.model
-    q0, _ = scenario.initial_state(model)
+    q, _ = scenario.initial_state(model)
     v = np.full(model.nv, 0.7)
-    raw = raw_calls(model, q0, v)
     trajectory = scenario.trajectory(model)
     cl = Classical(model, trajectory, scenario.kd, scenario.lam)
     gvc = GVC(model, trajectory, scenario.kd, scenario.lam, scenario.ordering)
+    timed = median_us(
+        {
+            **_raw_calls(model, q, v),
+            "classical": _torque_call(cl, scenario, q, v),
+            "gvc": _torque_call(gvc, scenario, q, v),
+        }
+    )
     short = scenario.with_(duration=steps * scenario.dt)
-    step = {
-        name: statistics.median(r.wall_time for r in (run(robot, short, (name,))[name] for _ in range(3)))
-        for name in ("classical", "gvc")
-    }
-    as_written = raw["crba"] + raw["computeCoriolisMatrix"] + raw["computeGeneralizedGravity"]
-    row = {
+    step = {name: [] for name in CONTROLLERS}
+    for _ in range(3):
+        for name in CONTROLLERS:
+            step[name].append(run(robot, short, (name,))[name].wall_time / steps * 1e6)
+    raw = timed["crba"] + timed["computeCoriolisMatrix"] + timed["computeGeneralizedGravity"]
+    raw += timed["cholesky.decompose"]
+    return {
         "nv": float(model.nv),
-        "crba+C+G+chol": as_written + raw["cholesky.decompose"],
-        "aba": raw["aba"],
-        "classical": torque_us(cl, scenario, q0, v),
-        "gvc": torque_us(gvc, scenario, q0, v),
+        "crba+C+G+chol": raw,
+        "aba": timed["aba"],
+        "classical": timed["classical"],
+        "gvc": timed["gvc"],
+        "gvc/raw": timed["gvc"] / raw,
+        "RK4 step CL": statistics.median(step["classical"]),
+        "RK4 step GVC": statistics.median(step["gvc"]),
     }
-    row["gvc/raw"] = row["gvc"] / row["crba+C+G+chol"]
-    row["RK4 step CL"] = step["classical"] / steps * 1e6
-    row["RK4 step GVC"] = step["gvc"] / steps * 1e6
-    return row
 
 
 def bench_scaling(paper_arm: str | None = None) -> str:
@@ -214,7 +232,7 @@ def format_scaling(rows: dict[str, dict[str, float]]) -> str:
     """The ``--bench-scaling`` table, µs against nv."""
     cols = list(next(iter(rows.values())))
     lines = [
-        "µs per call (torque: one evaluation of the law; RK4 step: 4 stages with ABA), medians",
+        "µs per call, medians (torque: one evaluation of the law at the RK4 stage times; RK4 step: 4 stages with ABA)",
         f"{'robot':<12}" + "".join(f"{c:>15}" for c in cols),
     ]
     for name, row in rows.items():

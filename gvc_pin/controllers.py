@@ -122,26 +122,30 @@ class SlidingModeController:
         e = q_d - q if self._euclidean else pin.difference(self.model, q, q_d)
         return q_d, v_d, a_d, e, v_d - v
 
-    def _feedforward(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(M θ̈_r + C(θ, θ̇) θ̇_r + G + D θ̇, s) with two RNEA calls and no dense C; D θ̇
-        compensates the model's joint damping (zero for the paper's arm).
+    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """τ = M θ̈_r + C(θ, θ̇) θ̇_r + G + D θ̇ + (the law's gain) s, with two RNEA calls, no dense C.
 
-        With θ̇_r = θ̇ + s: C(θ, θ̇) θ̇_r is the polarization of the quadratic form c(x) = C(θ, x) x,
+        With θ̇_r = θ̇ + s, C(θ, θ̇) θ̇_r is the polarization of the quadratic form c(x) = C(θ, x) x,
         c(θ̇ + s/2) − c(s/2), so M θ̈_r + C θ̇_r + G = rnea(θ, θ̇ + s/2, θ̈_r) − rnea₀(θ, s/2, 0).
+        D θ̇ compensates the model's joint damping (zero for the paper's arm).
         """
         q_d, v_d, a_d = self._reference(t)
         e = q_d - q if self._euclidean else pin.difference(self.model, q, q_d)
         ev = v_d - v
-        s = ev + self.Lambda * e
-        a_r = a_d + self.Lambda * ev
+        s = self.Lambda * e
+        s += ev  # s = θ̃̇ + Λ θ̃
+        a_r = self.Lambda * ev
+        a_r += a_d  # θ̈_r = θ̈_d + Λ θ̃̇
         half_s = 0.5 * s
-        ff = pin.rnea(self.model, self.data, q, v + half_s, a_r)
-        ff -= pin.rnea(self._model0, self._data0, q, half_s, self._zero)
+        tau = pin.rnea(self.model, self.data, q, v + half_s, a_r)
+        tau -= pin.rnea(self._model0, self._data0, q, half_s, self._zero)
         if self._damped:  # the plant feels τ − D θ̇ (simulate.py); the law adds D θ̇ back
-            ff += self._damping * v
-        return ff, s
+            tau += self._damping * v
+        tau += self.feedback(q, s)
+        return tau
 
-    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
+    def feedback(self, q: np.ndarray, s: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
+        """The law's gain times s: K_D s (eq. 8) or Υ⁻ᵀ K_D Υ⁻¹ s (eq. 10, Remark 5)."""
         raise NotImplementedError
 
     def diagnostics(self, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
@@ -153,10 +157,9 @@ class Classical(SlidingModeController):
 
     name = "classical"
 
-    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        ff, s = self._feedforward(t, q, v)
-        ff += self.K_D * s
-        return ff
+    def feedback(self, q: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """K_D s."""
+        return self.K_D * s
 
 
 class GVC(SlidingModeController):
@@ -183,8 +186,8 @@ class GVC(SlidingModeController):
         super().__init__(model, trajectory, kd, lam)
         self.ordering = ordering
 
-    def _feedback(self, q: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """Υ⁻ᵀ K_D Υ⁻¹ s = F K_D Fᵀ s (Remark 5)."""
+    def feedback(self, q: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Υ⁻ᵀ K_D Υ⁻¹ s = F K_D Fᵀ s (Remark 5): the whole of eqs. (9)-(10) beyond eq. (8)."""
         M = pin.crba(self.model, self.data, q)
         if self.ordering == "loduha-ravani":
             R, info = lapack.dpotrf(M, lower=0)  # M = Rᵀ R, R upper
@@ -196,11 +199,6 @@ class GVC(SlidingModeController):
         if self.data.D.min() <= 0:
             raise np.linalg.LinAlgError("M is not positive definite")
         return U @ (self.K_D * (U.T @ s))
-
-    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        ff, s = self._feedforward(t, q, v)
-        ff += self._feedback(q, s)
-        return ff
 
     def diagnostics(self, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
         """Along a run (rows of q and v): u = Υ⁻¹ θ̇ (eq. 3), the diagonal of N (eq. 4) and

@@ -65,13 +65,10 @@ class Quintic:
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if t >= self.t_f:
             return self._hold
-        p, dp, ddp = quintic_blend(max(t, 0.0) / self.t_f)
-        delta = self.delta
-        if self.model is None:
-            q = self.q_start + p * delta
-        else:
-            q = pin.integrate(self.model, self.q_start, p * delta)
-        return q, (dp / self.t_f) * delta, (ddp / (self.t_f * self.t_f)) * delta
+        t_f, delta = self.t_f, self.delta
+        p, dp, ddp = quintic_blend(t / t_f if t > 0.0 else 0.0)
+        q = self.q_start + p * delta if self.model is None else pin.integrate(self.model, self.q_start, p * delta)
+        return q, (dp / t_f) * delta, (ddp / (t_f * t_f)) * delta
 
     @property
     def peak_velocity(self) -> np.ndarray:

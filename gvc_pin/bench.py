@@ -8,9 +8,10 @@ numpy for the rest (the GVC law exactly as eqs. 9-10 write it, with the exact Υ
 
 from __future__ import annotations
 
+import itertools
 import statistics
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
@@ -34,6 +35,14 @@ def _batch(fn: Callable[[], object], min_time: float) -> int:
         number *= 2
 
 
+def warm_up(seconds: float = 0.5) -> None:
+    """Keep the processor busy for a moment, so that the first timings are not of a cold one."""
+    end = time.perf_counter() + seconds
+    x = np.ones(8)
+    while time.perf_counter() < end:
+        x = x * 1.0
+
+
 def median_us(fns: dict[str, Callable[[], object]], repeat: int = 15, min_time: float = 0.005) -> dict[str, float]:
     """µs per call of each function: the median over ``repeat`` rounds, each round timing one
     batch of every function in turn (so a slow spell of the machine hits all of them alike)."""
@@ -49,18 +58,19 @@ def median_us(fns: dict[str, Callable[[], object]], repeat: int = 15, min_time: 
     return {name: 1e6 * statistics.median(x) for name, x in samples.items()}
 
 
-def stage_times(scenario: Scenario) -> Iterator[float]:
-    """The times at which RK4 asks the controller for a torque (t, t+h/2, t+h/2, t+h, ...),
-    cycled over the motion, so per-call timings see what the simulator sees."""
+def stage_times(scenario: Scenario) -> np.ndarray:
+    """The times at which RK4 asks the controller for a torque during the motion (t, t+h/2,
+    t+h/2, t+h, ...), so per-call timings see what the simulator sees."""
     h = scenario.dt
     ks = np.arange(max(int(scenario.t_f / h), 1)) * h
-    seq = np.column_stack([ks, ks + h / 2, ks + h / 2, ks + h]).ravel().tolist()
-    while True:
-        yield from seq
+    return np.column_stack([ks, ks + h / 2, ks + h / 2, ks + h]).ravel()
 
 
 def _torque_call(controller, scenario: Scenario, q: np.ndarray, v: np.ndarray) -> Callable[[], object]:
-    ts = stage_times(scenario)
+    """One torque evaluation per call, cycling over the stage times (prepared, as simulate does)."""
+    times = stage_times(scenario)
+    controller.prepare(times)
+    ts = itertools.cycle(times.tolist())
     return lambda: controller.torque(next(ts), q, v)
 
 
@@ -133,6 +143,7 @@ def naive_run(model: pin.Model, scenario: Scenario) -> dict[str, float]:
 
 def bench(robot: Robot, scenario: Scenario) -> dict[str, dict[str, float]]:
     """The table of ``gvc-sim --bench``: per-call costs (µs) and their ratios."""
+    warm_up()
     model = robot.model
     trajectory = scenario.trajectory(model)
     q, _ = scenario.initial_state(model)
@@ -225,6 +236,7 @@ def bench_scaling(paper_arm: str | None = None) -> str:
     robots = [load_robot(paper_arm)] if paper_arm else []
     robots += [load_robot("ur5"), load_robot("panda", lock=("panda_finger_joint1", "panda_finger_joint2"))]
     robots.append(chain_robot(30))
+    warm_up()
     return format_scaling({r.name: scaling_row(r, default_scenario(r)) for r in robots})
 
 

@@ -26,6 +26,9 @@ from .dynamics import without_gravity
 from .gvc import ORDERINGS, Factorization, Ordering, coriolis, factor
 from .trajectory import Trajectory
 
+TABLE_SIZE = 50_000
+"""At most this many reference samples are prepared ahead of a simulation (some 30 MB at 7 DoF)."""
+
 
 def diagonal_gain(value: float | np.ndarray, n: int, name: str) -> np.ndarray:
     """A scalar or per-joint gain as a vector of n positive entries (the diagonal of K_D or Λ)."""
@@ -105,11 +108,26 @@ class SlidingModeController:
         self._zero = np.zeros(model.nv)
         self._euclidean = model.nq == model.nv
         self._t_ref, self._ref = float("nan"), None
+        self._table: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._damping = model.damping.copy()  # joint damping D θ̇ of the model, compensated
         self._damped = bool(np.any(self._damping != 0))
 
+    def prepare(self, times: np.ndarray) -> None:
+        """Sample the reference once, vectorized, at the times the simulator will ask for (when
+        the trajectory has a ``sample`` method, as :class:`~gvc_pin.trajectory.Quintic` has, and
+        there are at most ``TABLE_SIZE`` of them)."""
+        sample = getattr(self.trajectory, "sample", None)
+        self._table = {}
+        if sample is not None and len(times) <= TABLE_SIZE:
+            rows = zip(*sample(times), strict=True)
+            self._table = dict(zip(np.asarray(times, dtype=float).tolist(), rows, strict=True))
+
     def _reference(self, t: float):
-        """trajectory(t), remembered for the next call (RK4 asks for each stage time twice)."""
+        """trajectory(t): from the prepared table, else remembered for the next call (RK4 asks
+        for each stage time twice)."""
+        ref = self._table.get(t)
+        if ref is not None:
+            return ref
         if t != self._t_ref:
             self._t_ref, self._ref = t, self.trajectory(t)
         return self._ref

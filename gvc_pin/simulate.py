@@ -201,6 +201,9 @@ def simulate(
             return pin.aba(model, data, q, v, joint_torque(damping, v, tau))
 
     Q, V, TAU = np.empty((n, nq)), np.empty((n, nv)), np.empty((n, nv))
+    prepare = getattr(controller, "prepare", None)
+    if prepare is not None:  # every time the loop below asks for a torque at, computed as it does
+        prepare(t if sampled else np.concatenate([t, t[:-1] + 0.5 * (t[1:] - t[:-1])]))
 
     start = time.perf_counter()
     k, tk = 0, 0.0

@@ -17,8 +17,8 @@ Trajectory = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
 """A desired motion: t -> (θ_d (nq), θ̇_d (nv), θ̈_d (nv))."""
 
 
-def quintic_blend(tau: float) -> tuple[float, float, float]:
-    """p(τ) = 10τ³ − 15τ⁴ + 6τ⁵ and its first two derivatives, for τ in [0, 1]."""
+def quintic_blend(tau: float | np.ndarray) -> tuple:
+    """p(τ) = 10τ³ − 15τ⁴ + 6τ⁵ and its first two derivatives, for τ in [0, 1] (or an array)."""
     t2 = tau * tau
     p = t2 * tau * (10.0 + tau * (-15.0 + 6.0 * tau))
     dp = 30.0 * t2 * (1.0 + tau * (-2.0 + tau))
@@ -69,6 +69,21 @@ class Quintic:
         p, dp, ddp = quintic_blend(t / t_f if t > 0.0 else 0.0)
         q = self.q_start + p * delta if self.model is None else pin.integrate(self.model, self.q_start, p * delta)
         return q, (dp / t_f) * delta, (ddp / (t_f * t_f)) * delta
+
+    def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(θ_d, θ̇_d, θ̈_d) at many times at once, one row per time; the same numbers, to the
+        last bit, as calling the trajectory at each time."""
+        t = np.asarray(times, dtype=float)
+        p, dp, ddp = quintic_blend(np.where(t > 0.0, t / self.t_f, 0.0))
+        delta, t_f = self.delta, self.t_f
+        if self.model is None:
+            q = self.q_start + p[:, None] * delta
+        else:
+            q = np.array([pin.integrate(self.model, self.q_start, x * delta) for x in p])
+        v, a = (dp / t_f)[:, None] * delta, (ddp / (t_f * t_f))[:, None] * delta
+        hold = t >= t_f
+        q[hold], v[hold], a[hold] = self._hold
+        return q, v, a
 
     @property
     def peak_velocity(self) -> np.ndarray:

@@ -45,3 +45,15 @@ def test_quintic_rejects_bad_input():
         Quintic(np.zeros(2), np.ones(2), 0.0)
     with pytest.raises(ValueError, match="same number"):
         Quintic(np.zeros(2), np.ones(3), 1.0)
+
+
+def test_sample_equals_calls_bit_for_bit():
+    """The vectorized sampling the simulator prepares gives the very numbers of single calls."""
+    traj = paper_scenario().trajectory()
+    times = np.concatenate([np.linspace(-0.1, 1.3, 57), [0.0, 1.0, 0.5]])
+    Q, V, A = traj.sample(times)
+    for k, t in enumerate(times):
+        q, v, a = traj(float(t))
+        np.testing.assert_array_equal(Q[k], q)
+        np.testing.assert_array_equal(V[k], v)
+        np.testing.assert_array_equal(A[k], a)

@@ -22,8 +22,8 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import blas, lapack
 
-from .dynamics import without_gravity
-from .gvc import ORDERINGS, Factorization, Ordering, coriolis, factor
+from .dynamics import mass_matrix_derivative, without_gravity
+from .gvc import ORDERINGS, Factorization, Ordering, coriolis, factorize, quasi_velocities
 from .trajectory import Trajectory
 
 TABLE_SIZE = 50_000
@@ -219,12 +219,15 @@ class GVC(SlidingModeController):
         return U @ (self.K_D * (U.T @ s))
 
     def diagnostics(self, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
-        """Along a run (rows of q and v): u = Υ⁻¹ θ̇ (eq. 3), the diagonal of N (eq. 4) and
-        ‖Υ⁻¹‖₂ (Remark 3), each factorization computed once per recorded step."""
-        M = np.array([pin.crba(self.model, self.data, qk) for qk in q])
-        F, N = factor(M, self.ordering)  # Υ⁻¹ = Fᵀ
+        """Along a run (rows of q and v), batched: u = Υ⁻¹ θ̇ (eq. 3), the diagonal of N (eq. 4),
+        ‖Υ⁻¹‖₂ (Remark 3) and C(θ, u) (eq. 5) with the exact Υ̇, once per recorded step."""
+        model, data = self.model, self.data
+        M = np.array([pin.crba(model, data, qk) for qk in q])
+        C = np.array([pin.computeCoriolisMatrix(model, data, qk, vk) for qk, vk in zip(q, v, strict=True)])
+        fac = factorize(M, mass_matrix_derivative(C), self.ordering)
         return {
-            "u": np.einsum("kji,kj->ki", F, v),
-            "N": N,
-            "yinv_norm": np.linalg.norm(F, 2, axis=(-2, -1)),
+            "u": quasi_velocities(fac.Upsilon_inv, v),
+            "N": fac.N,
+            "yinv_norm": np.linalg.norm(fac.Upsilon_inv, 2, axis=(-2, -1)),
+            "C_u": coriolis(M, C, fac.Upsilon, fac.Upsilon_dot),
         }

@@ -27,8 +27,8 @@ def gravity(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
 
 
 def mass_matrix_derivative(C: np.ndarray) -> np.ndarray:
-    """Ṁ = C + Cᵀ (property P4), exact for the Christoffel-consistent C."""
-    return C + C.T
+    """Ṁ = C + Cᵀ (property P4), exact for the Christoffel-consistent C (or a stack of them)."""
+    return C + np.swapaxes(C, -1, -2)
 
 
 def kinetic_energy(M: np.ndarray, v: np.ndarray) -> float:

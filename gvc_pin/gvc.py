@@ -22,7 +22,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.linalg import solve_triangular
 
 Ordering = Literal["loduha-ravani", "jain-rodriguez"]
 ORDERINGS: tuple[str, ...] = ("loduha-ravani", "jain-rodriguez")
@@ -49,41 +48,46 @@ def factor(M: np.ndarray, ordering: Ordering = "loduha-ravani") -> tuple[np.ndar
     return C / d[..., None, :], d * d
 
 
+def _T(A: np.ndarray) -> np.ndarray:
+    """Transpose of a matrix, or of each matrix of a stack."""
+    return np.swapaxes(A, -1, -2)
+
+
 def upsilon(F: np.ndarray, ordering: Ordering = "loduha-ravani") -> np.ndarray:
     """Υ = F⁻ᵀ, so that Υᵀ M Υ = N (eq. 4); unit upper for the paper's ordering."""
-    n = F.shape[0]
-    return solve_triangular(F.T, np.eye(n), lower=not _lower(ordering), unit_diagonal=True)
+    _lower(ordering)
+    return _T(np.linalg.inv(F))
 
 
 def factor_rate(
     F: np.ndarray, N: np.ndarray, Mdot: np.ndarray, ordering: Ordering = "loduha-ravani"
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(Ḟ, Ṅ) from Ṁ, exactly: X = F⁻¹ Ṁ F⁻ᵀ, Ṅ = diag X, Ḟ = F · tri(X) · N⁻¹."""
-    lower = _lower(ordering)
-    Y = solve_triangular(F, Mdot, lower=lower, unit_diagonal=True)  # F⁻¹ Ṁ
-    X = solve_triangular(F, Y.T, lower=lower, unit_diagonal=True)  # F⁻¹ Ṁ F⁻ᵀ (symmetric)
-    tri = np.tril(X, -1) if lower else np.triu(X, 1)
-    return F @ (tri / N), np.diag(X).copy()
+    """(Ḟ, Ṅ) from Ṁ, exactly: X = F⁻¹ Ṁ F⁻ᵀ, Ṅ = diag X, Ḟ = F · tri(X) · N⁻¹, where tri keeps
+    the strictly lower (``loduha-ravani``) or strictly upper (``jain-rodriguez``) part."""
+    F_inv = np.linalg.inv(F)
+    X = F_inv @ Mdot @ _T(F_inv)
+    tri = np.tril(X, -1) if _lower(ordering) else np.triu(X, 1)
+    return F @ (tri / N[..., None, :]), np.diagonal(X, axis1=-2, axis2=-1).copy()
 
 
 def upsilon_rate(Upsilon: np.ndarray, F_dot: np.ndarray) -> np.ndarray:
     """Υ̇ = −Υ Ḟᵀ Υ (the derivative of Υ = F⁻ᵀ)."""
-    return -Upsilon @ F_dot.T @ Upsilon
+    return -Upsilon @ _T(F_dot) @ Upsilon
 
 
 def coriolis(M: np.ndarray, C: np.ndarray, Upsilon: np.ndarray, Upsilon_dot: np.ndarray) -> np.ndarray:
     """C(θ, u) = Υᵀ [M Υ̇ + C(θ, θ̇) Υ], eq. (5)."""
-    return Upsilon.T @ (M @ Upsilon_dot + C @ Upsilon)
+    return _T(Upsilon) @ (M @ Upsilon_dot + C @ Upsilon)
 
 
 def quasi_velocities(Upsilon_inv: np.ndarray, v: np.ndarray) -> np.ndarray:
     """u = Υ⁻¹ θ̇, eq. (3)."""
-    return Upsilon_inv @ v
+    return (Upsilon_inv @ v[..., None])[..., 0]
 
 
 def quasi_forces(Upsilon: np.ndarray, tau: np.ndarray, G: np.ndarray) -> np.ndarray:
     """π = Υᵀ (τ − G), eq. (6)."""
-    return Upsilon.T @ (tau - G)
+    return (_T(Upsilon) @ (tau - G)[..., None])[..., 0]
 
 
 def quasi_kinetic_energy(N: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -110,8 +114,9 @@ class Factorization:
 
 
 def factorize(M: np.ndarray, Mdot: np.ndarray, ordering: Ordering = "loduha-ravani") -> Factorization:
-    """Υ, Υ⁻¹, N, Υ̇ and Ṅ from M(θ) and Ṁ(θ, θ̇) (eqs. 3-4 and their time derivative)."""
+    """Υ, Υ⁻¹, N, Υ̇ and Ṅ from M(θ) and Ṁ(θ, θ̇) (eqs. 3-4 and their time derivative); M and
+    Ṁ may be stacks of matrices (a whole run), and so are the attributes then."""
     F, N = factor(M, ordering)
     Upsilon = upsilon(F, ordering)
     F_dot, N_dot = factor_rate(F, N, Mdot, ordering)
-    return Factorization(ordering, F, N, Upsilon, F.T.copy(), upsilon_rate(Upsilon, F_dot), N_dot)
+    return Factorization(ordering, F, N, Upsilon, _T(F).copy(), upsilon_rate(Upsilon, F_dot), N_dot)

@@ -48,8 +48,9 @@ class SimulationResult:
     """One closed-loop run, every array with one row per step from t = 0 (len(t) rows).
 
     ``e`` is θ̃ = θ_d ⊖ θ; ``tau`` the torque applied at the start of each step. For the GVC
-    controller ``u`` (quasi-velocities, eq. 3), ``N`` (diagonal of N, eq. 4) and
-    ``yinv_norm`` (‖Υ⁻¹‖₂) are recorded too; they are ``None`` for the classical one.
+    controller ``u`` (quasi-velocities, eq. 3), ``N`` (diagonal of N, eq. 4), ``yinv_norm``
+    (‖Υ⁻¹‖₂) and ``C_u`` (the matrix C(θ, u) of eq. 5, one n×n matrix a step) are recorded too;
+    they are ``None`` for the classical one. The CSV files hold all but ``C_u``.
     """
 
     controller: str
@@ -66,6 +67,7 @@ class SimulationResult:
     u: np.ndarray | None = None
     N: np.ndarray | None = None
     yinv_norm: np.ndarray | None = None
+    C_u: np.ndarray | None = None
     dt: float = 0.0
     sampled: bool = False
     wall_time: float = field(default=0.0, compare=False)
@@ -258,6 +260,7 @@ def simulate(
         u=extra.get("u"),
         N=extra.get("N"),
         yinv_norm=extra.get("yinv_norm"),
+        C_u=extra.get("C_u"),
         dt=float(dt),
         sampled=sampled,
         wall_time=wall_time,

@@ -138,3 +138,18 @@ def test_divergence_names_time_and_joint(yasukawa):
     sc = paper_scenario().with_(dt=0.2, kd=1e4, lam=1e3)
     with pytest.raises(SimulationDiverged, match=r"diverged at t = .* in joint 'joint\d'"):
         run(yasukawa, sc)
+
+
+def test_recorded_gvc_coriolis_satisfies_the_first_order_equations(paper_runs, yasukawa):
+    """Eq. (2) along the recorded GVC run: N u̇ + C(θ, u) u = π = Υᵀ(τ − G), with u̇ from
+    central differences of the recorded u and Υ, G computed here."""
+    gvc = paper_runs["gvc"]
+    model, data = yasukawa.model, yasukawa.model.createData()
+    k = np.arange(20, 180, 7)  # inside the motion, away from t = 0 and t_f
+    u_dot = (gvc.u[k + 1] - gvc.u[k - 1]) / (2 * gvc.dt)
+    for i, j in enumerate(k):
+        Lc = np.linalg.cholesky(pin.crba(model, data, gvc.q[j]))
+        Y = np.linalg.inv((Lc / np.diag(Lc)).T)
+        pi = Y.T @ (gvc.tau[j] - pin.computeGeneralizedGravity(model, data, gvc.q[j]))
+        lhs = gvc.N[j] * u_dot[i] + gvc.C_u[j] @ gvc.u[j]
+        np.testing.assert_allclose(lhs, pi, atol=2e-3 * np.abs(pi).max())

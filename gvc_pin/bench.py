@@ -17,8 +17,8 @@ import numpy as np
 import pinocchio as pin
 
 from .controllers import GVC, Classical
-from .robot import Robot
-from .scenario import CONTROLLERS, Scenario, run
+from .robot import Robot, load_robot
+from .scenario import CONTROLLERS, Scenario, default_scenario, run
 
 RAW_CALLS = ("crba", "computeCoriolisMatrix", "computeGeneralizedGravity", "rnea", "aba", "cholesky.decompose")
 
@@ -230,9 +230,6 @@ def scaling_row(robot: Robot, scenario: Scenario, steps: int = 200) -> dict[str,
 
 def bench_scaling(paper_arm: str | None = None) -> str:
     """``gvc-sim --bench-scaling``: the paper's arm, ur5, panda without fingers and a 30-link chain."""
-    from .robot import load_robot
-    from .scenario import default_scenario
-
     robots = [load_robot(paper_arm)] if paper_arm else []
     robots += [load_robot("ur5"), load_robot("panda", lock=("panda_finger_joint1", "panda_finger_joint2"))]
     robots.append(chain_robot(30))

@@ -24,7 +24,7 @@ from scipy.linalg import blas, lapack
 
 from .dynamics import mass_matrix_derivative, without_gravity
 from .gvc import ORDERINGS, Factorization, Ordering, coriolis, factorize, quasi_velocities
-from .trajectory import Trajectory
+from .trajectory import Trajectory, sample
 
 TABLE_SIZE = 50_000
 """At most this many reference samples are prepared ahead of a simulation (some 30 MB at 7 DoF)."""
@@ -115,11 +115,10 @@ class SlidingModeController:
     def prepare(self, times: np.ndarray) -> None:
         """Sample the reference once, vectorized, at the times the simulator will ask for (when
         the trajectory has a ``sample`` method, as :class:`~gvc_pin.trajectory.Quintic` has, and
-        there are at most ``TABLE_SIZE`` of them)."""
-        sample = getattr(self.trajectory, "sample", None)
+        there are at most ``TABLE_SIZE`` of them); other times are evaluated when asked."""
         self._table = {}
-        if sample is not None and len(times) <= TABLE_SIZE:
-            rows = zip(*sample(times), strict=True)
+        if hasattr(self.trajectory, "sample") and len(times) <= TABLE_SIZE:
+            rows = zip(*sample(self.trajectory, times), strict=True)
             self._table = dict(zip(np.asarray(times, dtype=float).tolist(), rows, strict=True))
 
     def _reference(self, t: float):

@@ -391,7 +391,7 @@ def check_mass_matrix(model: pin.Model, q: np.ndarray, source: str) -> None:
         L[k + 1 :, k] /= pivot
         L[k + 1 :, k + 1 :] -= pivot * np.outer(L[k + 1 :, k], L[k + 1 :, k])
     if singular:
-        joints = list(dict.fromkeys(_joint_of_velocity(model, k) for k in singular))
+        joints = list(dict.fromkeys(joint_of_velocity(model, k) for k in singular))
         links = [_child_link(model, j) for j in joints]
         which = ", ".join(repr(j) for j in joints)
         raise RobotError(
@@ -402,7 +402,8 @@ def check_mass_matrix(model: pin.Model, q: np.ndarray, source: str) -> None:
         )
 
 
-def _joint_of_velocity(model: pin.Model, index: int) -> str:
+def joint_of_velocity(model: pin.Model, index: int) -> str:
+    """Name of the joint owning velocity coordinate ``index``."""
     for j in range(1, model.njoints):
         if model.idx_vs[j] <= index < model.idx_vs[j] + model.nvs[j]:
             return model.names[j]

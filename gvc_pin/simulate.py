@@ -18,7 +18,8 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from .dynamics import joint_torque
-from .trajectory import Trajectory
+from .robot import joint_of_velocity
+from .trajectory import Trajectory, sample
 
 
 class Controller(Protocol):
@@ -146,14 +147,6 @@ def read_csv(path: str | Path, controller: str | None = None, model: pin.Model |
     )
 
 
-def _joint_of(model: pin.Model, index: int) -> str:
-    """Name of the joint owning velocity coordinate ``index``."""
-    for j in range(1, model.njoints):
-        if model.idx_vs[j] <= index < model.idx_vs[j] + model.nvs[j]:
-            return model.names[j]
-    return f"#{index}"
-
-
 def _failing_pivot(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray) -> int:
     """Velocity index of the first vanishing Cholesky pivot of M(q), else that of the fastest joint."""
     _, info = lapack.dpotrf(pin.crba(model, data, q), lower=0)
@@ -226,19 +219,17 @@ def simulate(
             v = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
             if not np.isfinite(v @ v):
                 bad = int(np.argmax(np.where(np.isfinite(v), np.abs(v), np.inf)))
-                raise SimulationDiverged(tn, _joint_of(model, bad), "the state is no longer finite")
+                raise SimulationDiverged(tn, joint_of_velocity(model, bad), "the state is no longer finite")
             if progress is not None:
                 progress(tn)
         k, tk = n - 1, float(t[-1])
         Q[k], V[k], TAU[k] = q, v, torque(tk, q, v)
     except np.linalg.LinAlgError as exc:
-        raise SimulationDiverged(tk, _joint_of(model, _failing_pivot(model, data, q, v)), str(exc)) from None
+        raise SimulationDiverged(tk, joint_of_velocity(model, _failing_pivot(model, data, q, v)), str(exc)) from None
     wall_time = time.perf_counter() - start
 
     # everything else is a function of the recorded states, computed once per step
-    ref = [controller.trajectory(float(x)) for x in t]
-    q_des = np.array([r[0] for r in ref])
-    v_des = np.array([r[1] for r in ref])
+    q_des, v_des, _ = sample(controller.trajectory, t)
     if nq == nv:
         e = q_des - Q
     else:

@@ -17,6 +17,15 @@ Trajectory = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
 """A desired motion: t -> (θ_d (nq), θ̇_d (nv), θ̈_d (nv))."""
 
 
+def sample(trajectory: Trajectory, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(θ_d, θ̇_d, θ̈_d) at many times, one row per time: vectorized when the trajectory has a
+    ``sample`` method (as :class:`Quintic` has), else one call per time."""
+    if hasattr(trajectory, "sample"):
+        return trajectory.sample(times)
+    rows = [trajectory(float(t)) for t in times]
+    return tuple(np.array([r[i] for r in rows]) for i in range(3))
+
+
 def quintic_blend(tau: float | np.ndarray) -> tuple:
     """p(τ) = 10τ³ − 15τ⁴ + 6τ⁵ and its first two derivatives, for τ in [0, 1] (or an array)."""
     t2 = tau * tau

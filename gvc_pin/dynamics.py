@@ -31,11 +31,6 @@ def mass_matrix_derivative(C: np.ndarray) -> np.ndarray:
     return C + np.swapaxes(C, -1, -2)
 
 
-def kinetic_energy(M: np.ndarray, v: np.ndarray) -> float:
-    """K = ½ θ̇ᵀ M θ̇, eq. (7)."""
-    return 0.5 * float(v @ M @ v)
-
-
 def forward_dynamics(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
     """θ̈ = M⁻¹(τ − C θ̇ − G) by the articulated-body algorithm (ABA)."""
     return pin.aba(model, data, q, v, tau)
@@ -52,8 +47,3 @@ def without_gravity(model: pin.Model) -> pin.Model:
     model0 = pin.Model(model)
     model0.gravity.linear = np.zeros(3)
     return model0
-
-
-def is_euclidean(model: pin.Model) -> bool:
-    """True when configurations form a vector space (nq = nv: no continuous or spherical joint)."""
-    return model.nq == model.nv

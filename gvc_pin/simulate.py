@@ -9,7 +9,7 @@ from __future__ import annotations
 import csv
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
@@ -256,6 +256,3 @@ def simulate(
         sampled=sampled,
         wall_time=wall_time,
     )
-
-
-RESULT_FIELDS = tuple(f.name for f in fields(SimulationResult))

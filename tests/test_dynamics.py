@@ -3,7 +3,7 @@
 import numpy as np
 import pinocchio as pin
 
-from gvc_pin.dynamics import coriolis_matrix, gravity, mass_matrix, mass_matrix_derivative
+from gvc_pin.dynamics import coriolis_matrix, forward_dynamics, gravity, mass_matrix, mass_matrix_derivative
 
 
 def _state(rng, n=3):
@@ -61,4 +61,16 @@ def test_coriolis_matrix_is_christoffel_consistent(yasukawa, rng):
         w = rng.normal(size=3)
         np.testing.assert_allclose(
             coriolis_matrix(model, data, q, v) @ w, coriolis_matrix(model, data, q, w) @ v, atol=1e-10
+        )
+
+
+def test_forward_dynamics_inverts_the_equation_of_motion(yasukawa, rng):
+    """ABA's θ̈ solves M θ̈ = τ − C θ̇ − G with M, C, G from their own algorithms."""
+    model, data = yasukawa.model, yasukawa.model.createData()
+    for _ in range(10):
+        q, v = _state(rng)
+        tau = rng.normal(scale=50, size=3)
+        M, C, G = mass_matrix(model, data, q), coriolis_matrix(model, data, q, v), gravity(model, data, q)
+        np.testing.assert_allclose(
+            forward_dynamics(model, data, q, v, tau), np.linalg.solve(M, tau - C @ v - G), atol=1e-9
         )

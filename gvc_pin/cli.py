@@ -412,6 +412,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     bar = None
     try:
         apply_scenario_file(args, parser, _given(argv))
+        if args.speed != 1.0 and not args.view:
+            raise UsageError("--speed sets the replay speed of --view; add --view or leave --speed out")
         record = None if args.from_ is None else read_summary(args.from_)
         if args.robot is None and record is None:
             raise UsageError(

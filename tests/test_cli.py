@@ -76,6 +76,7 @@ def test_summary_json(paper_out):
         (["--dt", "0"], "must be a positive number"),
         (["--duration", "nan"], "must be a positive number"),
         (["--ordering", "cholesky"], "invalid choice"),
+        (["--speed", "2"], "--speed sets the replay speed of --view"),
     ],
 )
 def test_bad_options_exit_2_with_one_line(args, fragment, capsys, tmp_path):

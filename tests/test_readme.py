@@ -1,0 +1,16 @@
+"""The README's Python example runs as printed."""
+
+import re
+
+from conftest import ROOT, YASUKAWA
+
+
+def test_readme_python_example_runs(tmp_path, monkeypatch):
+    text = (ROOT / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert blocks, "the README has no Python example"
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    exec(blocks[0].replace("robots/yasukawa.urdf", str(YASUKAWA)), namespace)
+    assert (tmp_path / "gvc.csv").is_file()
+    assert namespace["res"].yinv_norm.min() > 1

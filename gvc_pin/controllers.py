@@ -14,6 +14,9 @@ classes evaluate the same laws in the simulation's hot loop without forming C or
   (Christoffel-consistent C);
 * Υ⁻ᵀ [N u̇_r + C(θ, u) u_r] = M θ̈_r + C(θ, θ̇) θ̇_r exactly (the Υ̇ terms cancel), so eq. (10)
   is eq. (8) with the gain K_D replaced by Υ⁻ᵀ K_D Υ⁻¹ = F K_D Fᵀ (Remark 5).
+
+So both classes share :meth:`SlidingModeController.torque` and differ only in ``feedback``:
+K_D s for the classical law, F K_D Fᵀ s for the GVC law.
 """
 
 from __future__ import annotations

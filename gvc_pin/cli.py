@@ -17,7 +17,7 @@ import numpy as np
 
 from .gvc import ORDERINGS
 from .results import read_summary, write_results
-from .robot import Robot, RobotError, list_stock_robots, load_robot
+from .robot import Robot, list_stock_robots, load_robot
 from .scenario import CONTROLLERS, Scenario, default_scenario, from_coordinates, run, stable_dt
 from .simulate import SimulationDiverged, SimulationResult
 
@@ -59,7 +59,7 @@ def _positive(text: str) -> float:
 
 
 def _names(text: str) -> tuple[str, ...]:
-    names = tuple(x.strip() for x in text.split(",") if x.strip())
+    names = tuple(dict.fromkeys(x.strip() for x in text.split(",") if x.strip()))
     if not names:
         raise argparse.ArgumentTypeError(f"{text!r} names no joint; give JOINT[,JOINT...]")
     return names
@@ -162,7 +162,7 @@ def configure(args: argparse.Namespace, robot: Robot, base: Scenario | None = No
         ordering=args.ordering,
         sampled=args.sampled,
     )
-    if args.dt is None and base is None:
+    if args.dt is None and (base is None or args.kd is not None):
         scenario = scenario.with_(dt=stable_dt(robot.model, (scenario.start, scenario.goal), scenario.kd))
     return scenario
 
@@ -193,8 +193,9 @@ def apply_scenario_file(args: argparse.Namespace, parser: argparse.ArgumentParse
         raise UsageError(f"--scenario {path}: is a directory; give a TOML file of options") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise UsageError(f"--scenario {path}: not valid TOML ({exc}); fix the file") from None
-    actions = {a.dest: a for a in parser._actions if a.dest not in ("help", "scenario", "list_robots")}
-    by_name = {a.option_strings[0][2:] if a.option_strings else a.dest: a for a in actions.values()}
+    skip = ("help", "scenario", "list_robots", "bench_scaling", "view_loops")  # not run settings
+    actions = {a.dest: a for a in parser._actions if a.dest not in skip}
+    by_name = {next((s[2:] for s in a.option_strings if s.startswith("--")), a.dest): a for a in actions.values()}
     for key, value in table.items():
         action = by_name.get(key.replace("_", "-")) or by_name.get(key)
         if action is None:
@@ -221,7 +222,7 @@ def apply_scenario_file(args: argparse.Namespace, parser: argparse.ArgumentParse
 def list_robots() -> str:
     """The ``--list-robots`` table: name, joints (nv) and URDF file of each stock robot."""
     rows = list_stock_robots()
-    width = max(len(r.name) for r in rows)
+    width = max((len(r.name) for r in rows), default=4)
     lines = [f"{'name':<{width}}  nv  urdf"]
     lines += [f"{r.name:<{width}}  {r.nv:>2}  {Path(r.urdf).name}" for r in rows]
     return "\n".join(lines)
@@ -301,8 +302,6 @@ def format_table(summary: dict) -> str:
 
     lines = [line(*header), line("-" * w_t, "-" * w_q, ["-" * w for w in w_c], "-" * 6 if both else "")]
     lines += [line(*r) for r in rows]
-    if lines[-1] == "" or not lines[-1].strip():
-        lines.pop()
     if len(names) > 1:
         lines.append("* the smaller (better) value" + ("; CL/GVC > 1: GVC smaller" if both else ""))
     return "\n".join(lines)
@@ -382,8 +381,8 @@ def _fmt(value: float | tuple[float, ...]) -> str:
     return f"{value:g}" if isinstance(value, int | float) else "(" + ", ".join(f"{x:g}" for x in value) + ")"
 
 
-def _written(paths: list[Path], out: Path, summary: Path | None) -> str:
-    lines = [f"wrote {out}{'/' if not str(out).endswith('/') else ''}"]
+def _written(paths: list[Path], out: Path, summary: Path) -> str:
+    lines = [f"wrote {out}/"]
     for p in paths:
         what = {
             ".csv": "every quantity at every step",
@@ -391,8 +390,7 @@ def _written(paths: list[Path], out: Path, summary: Path | None) -> str:
             ".html": "3-D replay of both controllers, opens offline in any browser",
         }.get(p.suffix, "the paper's " + p.stem.replace("figure", "Figure ") if p.stem.startswith("figure") else "")
         lines.append(f"  {_pad(p.name, 14)} {what}")
-    if summary is not None:
-        lines.append(f"repeat with: gvc-sim --from {shlex.quote(str(summary))}")
+    lines.append(f"repeat with: gvc-sim --from {shlex.quote(str(summary))}")
     return "\n".join(lines)
 
 
@@ -420,22 +418,22 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "give a ROBOT (a URDF file, e.g. robots/yasukawa.urdf, or a stock robot name, see "
                 "gvc-sim --list-robots) or --from DIR/summary.json"
             )
-        lock = args.lock if args.lock is not None or record is None else tuple(record.doc.get("lock") or ())
+        lock = args.lock if args.lock is not None or record is None else record.lock
         robot = load_robot(args.robot or record.robot_path(), lock=lock or ())
         if record is not None:
             for warning in record.warnings(check_robot=args.robot is None):
                 print(f"gvc-sim: warning: {warning}", file=sys.stderr)
+        if record is not None and len(record.scenario.start) != robot.nq:
+            raise UsageError(
+                f"{record.path} is a run of a robot with {len(record.scenario.start)} coordinates and {robot.source} "
+                f"has {robot.nq}; leave out ROBOT to use the run's own robot"
+            )
         scenario = configure(args, robot, None if record is None else record.scenario)
         if args.bench:
             from .bench import bench, format_bench
 
             print(format_bench(robot, bench(robot, scenario)))
             return 0
-        if record is not None and len(scenario.start) != robot.nq:
-            raise UsageError(
-                f"{record.path} is a run of a robot with {len(scenario.start)} coordinates and {robot.source} has "
-                f"{robot.nq}; leave out ROBOT to use the run's own robot"
-            )
         if args.controller is not None:
             chosen = CONTROLLERS if args.controller == "both" else (args.controller,)
         else:
@@ -443,7 +441,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         bar = None if args.quiet else ProgressBar(scenario.duration, chosen)
         with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is reported by SimulationDiverged
             results = run(robot, scenario, chosen, progress=bar)
-    except (RobotError, UsageError, ValueError, SimulationDiverged) as exc:
+    except (ValueError, SimulationDiverged) as exc:  # RobotError and UsageError are ValueErrors
         if bar is not None:
             bar.close()
         print(f"gvc-sim: error: {exc}", file=sys.stderr)
@@ -478,7 +476,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print()
         print(format_table(summary))
         print()
-        print(_written(written, args.out, args.out / "summary.json"))
+        print(_written(written, args.out, next(p for p in written if p.suffix == ".json")))
     if args.view:
         from .view import serve
 

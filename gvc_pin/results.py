@@ -61,7 +61,7 @@ def configuration(robot: Robot, scenario: Scenario, controllers: tuple[str, ...]
         "robot_sha256": sha256(source),
         "robot_name": robot.name,
         "joints": robot.joint_names,
-        "lock": list(getattr(robot, "locked", ())),
+        "lock": list(robot.locked),
         "scenario": scenario.as_dict(),
         "controllers": list(controllers),
         "trajectory": {
@@ -69,7 +69,7 @@ def configuration(robot: Robot, scenario: Scenario, controllers: tuple[str, ...]
             "start": list(scenario.start),
             "goal": list(scenario.goal),
             "t_f": scenario.t_f,
-            "start_offset": scenario.offset if isinstance(scenario.offset, float) else list(scenario.offset),
+            "start_offset": scenario.as_dict()["offset"],
         },
         "integrator": {
             "method": "RK4, fixed step, Pinocchio ABA",
@@ -115,6 +115,7 @@ class RunRecord:
     scenario: Scenario
     controllers: tuple[str, ...]
     versions: dict[str, str] = field(default_factory=dict)
+    lock: tuple[str, ...] = ()
     doc: dict[str, Any] = field(default_factory=dict, repr=False)
 
     def robot_path(self) -> str:
@@ -157,6 +158,9 @@ def read_summary(path: str | Path) -> RunRecord:
         scenario = Scenario.from_dict(doc["scenario"])
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{p}: bad scenario: {exc}") from None
+    lock = doc.get("lock") or []
+    if not (isinstance(lock, list) and all(isinstance(x, str) for x in lock)):
+        raise ValueError(f"{p}: 'lock' must be a list of joint names, got {lock!r}")
     controllers = tuple(doc.get("controllers") or CONTROLLERS)
     bad = [c for c in controllers if c not in CONTROLLERS]
     if bad:
@@ -169,6 +173,7 @@ def read_summary(path: str | Path) -> RunRecord:
         scenario=scenario,
         controllers=controllers,
         versions=dict(doc.get("versions") or {}),
+        lock=tuple(lock),
         doc=doc,
     )
 

@@ -352,7 +352,7 @@ def _joint_ids(model: pin.Model, names: Iterable[str], source: str) -> list[int]
     movable = list(model.names)[1:]
     ids = []
     for name in names:
-        if not model.existJointName(name):
+        if name not in movable:
             close = difflib.get_close_matches(name, movable, n=3, cutoff=0.4)
             hint = f"did you mean {', '.join(close)}? " if close else ""
             raise RobotError(f"{source}: --lock {name}: no such joint; {hint}the joints are {', '.join(movable)}")

@@ -6,7 +6,7 @@ one or both controllers.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -37,7 +37,6 @@ class Scenario:
     offset: float | tuple[float, ...] = 0.2
     ordering: Ordering = "loduha-ravani"
     sampled: bool = False
-    extras: dict[str, Any] = field(default_factory=dict, compare=False)
 
     def with_(self, **changes: Any) -> Scenario:
         """A copy with some fields changed (``None`` values are ignored)."""
@@ -45,20 +44,34 @@ class Scenario:
 
     def as_dict(self) -> dict[str, Any]:
         d = asdict(self)
-        d.pop("extras")
         return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Scenario:
         """The scenario of :meth:`as_dict` (lists back to tuples); missing fields take their defaults."""
-        names = {f.name for f in fields(cls)} - {"extras"}
+        names = {f.name for f in fields(cls)}
         unknown = sorted(set(d) - names)
         if unknown:
             raise ValueError(f"unknown scenario field(s) {', '.join(unknown)}; known: {', '.join(sorted(names))}")
         missing = sorted({"start", "goal"} - set(d))
         if missing:
             raise ValueError(f"the scenario lacks {', '.join(missing)}")
-        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+        kinds = {"t_f": float, "duration": float, "dt": float, "ordering": str}
+        values = {}
+        for k, v in d.items():
+            if k in ("start", "goal") or (k in ("kd", "lam", "offset") and isinstance(v, list)):
+                v = tuple(float(x) for x in v) if isinstance(v, list) else None
+                if v is None:
+                    raise ValueError(f"{k} must be a list of numbers, got {d[k]!r}")
+            elif k in ("kd", "lam", "offset"):
+                v = float(v)
+            elif k == "sampled":
+                if not isinstance(v, bool):
+                    raise ValueError(f"sampled must be true or false, got {v!r}")
+            else:
+                v = kinds[k](v)
+            values[k] = v
+        return cls(**values)
 
     def trajectory(self, model: pin.Model | None = None) -> Quintic:
         return Quintic(np.array(self.start), np.array(self.goal), self.t_f, model)

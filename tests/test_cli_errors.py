@@ -123,3 +123,67 @@ def test_mass_matrix_losing_positive_definiteness_names_the_joint(tmp_path):
         simulate(model, make_controller("gvc", model, sc), *sc.initial_state(model), sc.duration, sc.dt)
     assert info.value.joint == "j2" and info.value.t == 0.0
     assert "not positive definite" in str(info.value)
+
+
+@pytest.fixture
+def paper_summary(tmp_path):
+    out = tmp_path / "paper"
+    assert main([PAPER_ARM, "--duration", "0.1", "--out", str(out), "--no-plots", "-q"]) == 0
+    return out / "summary.json"
+
+
+def test_from_a_run_of_another_robot_is_one_line_even_with_bench(paper_summary, capsys):
+    assert "leave out ROBOT" in one_error_line(capsys, "ur5", "--from", str(paper_summary), "--bench")
+
+
+@pytest.mark.parametrize(
+    ("change", "expected"),
+    [
+        (lambda d: d["scenario"].update(dt="abc"), "bad scenario"),
+        (lambda d: d["scenario"].update(start="abc"), "start must be a list of numbers"),
+        (lambda d: d.update(lock="joint1"), "'lock' must be a list of joint names"),
+    ],
+)
+def test_a_tampered_summary_is_one_line(paper_summary, capsys, change, expected):
+    import json
+
+    doc = json.loads(paper_summary.read_text())
+    change(doc)
+    paper_summary.write_text(json.dumps(doc))
+    assert expected in one_error_line(capsys, "--from", str(paper_summary))
+
+
+def test_new_gains_under_from_get_a_stable_step(paper_summary, tmp_path, capsys):
+    """The recorded h = 5 ms diverges with K_D = 3000; without --dt, --from shrinks the step as a
+    plain run does, and the run completes."""
+    import json
+
+    assert "diverged" in one_error_line(capsys, "--from", str(paper_summary), "--kd", "3000", "--dt", "0.005")
+    runs = {}
+    for name, argv in (("from", ["--from", str(paper_summary)]), ("plain", [PAPER_ARM])):
+        out = tmp_path / name
+        assert main([*argv, "--kd", "3000", "--duration", "0.02", "--out", str(out), "-q", "--no-plots"]) == 0
+        runs[name] = json.loads((out / "summary.json").read_text())["scenario"]["dt"]
+    assert runs["from"] == runs["plain"] < 0.005
+
+
+def test_lock_names_movable_joints_only_and_repeats_are_harmless(capsys):
+    assert "no such joint" in one_error_line(capsys, PAPER_ARM, "--lock", "universe")
+    assert load_robot(PAPER_ARM, lock=("joint1",)).nv == 2
+
+
+def test_quiet_in_a_scenario_file(tmp_path, capsys):
+    toml = tmp_path / "run.toml"
+    toml.write_text(f'robot = "{PAPER_ARM}"\nquiet = true\nduration = 0.05\nno_plots = true\n')
+    assert main(["--scenario", str(toml), "--out", str(tmp_path / "o")]) == 0
+    assert capsys.readouterr().out == ""
+
+
+def test_integer_offset_is_written(tmp_path):
+    from gvc_pin.results import write_results
+    from gvc_pin.scenario import paper_scenario, run
+
+    robot = load_robot(PAPER_ARM)
+    sc = paper_scenario().with_(offset=0, duration=0.05)
+    written = write_results(tmp_path, robot, sc, run(robot, sc), {})
+    assert any(p.name == "summary.json" for p in written)

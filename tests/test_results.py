@@ -79,7 +79,7 @@ def test_summary_records_the_full_configuration(tmp_path, capsys):
     doc = json.loads((out / "summary.json").read_text())
     assert doc["robot"] == str(URDF)
     assert doc["robot_sha256"] == hashlib.sha256(URDF.read_bytes()).hexdigest()
-    assert set(doc["scenario"]) == {f.name for f in fields(Scenario)} - {"extras"}
+    assert set(doc["scenario"]) == {f.name for f in fields(Scenario)}
     assert doc["scenario"]["duration"] == 0.4 and doc["scenario"]["kd"] == 7.0
     assert doc["scenario"]["dt"] == 0.005 and doc["scenario"]["lam"] == 12.0
     assert doc["scenario"]["sampled"] is True and "sampled" in doc["integrator"]["controller"]

@@ -83,3 +83,13 @@ def gravity(theta, eps=1e-6):
     return np.array(
         [(potential_energy(theta + eps * e) - potential_energy(theta - eps * e)) / (2 * eps) for e in np.eye(3)]
     )
+
+
+def unit_factor(M, ordering):
+    """M = F N Fᵀ by numpy's Cholesky, written here: F unit lower (loduha-ravani) or, through the
+    reversal permutation, unit upper (jain-rodriguez)."""
+    if ordering == "loduha-ravani":
+        Lc = np.linalg.cholesky(M)
+    else:
+        Lc = np.linalg.cholesky(M[::-1, ::-1])[::-1, ::-1]
+    return Lc / np.diag(Lc), np.diag(Lc) ** 2

@@ -167,9 +167,16 @@ def test_new_gains_under_from_get_a_stable_step(paper_summary, tmp_path, capsys)
     assert runs["from"] == runs["plain"] < 0.005
 
 
-def test_lock_names_movable_joints_only_and_repeats_are_harmless(capsys):
+def test_lock_names_movable_joints_only_and_repeats_are_harmless(capsys, tmp_path):
+    import json
+
     assert "no such joint" in one_error_line(capsys, PAPER_ARM, "--lock", "universe")
-    assert load_robot(PAPER_ARM, lock=("joint1",)).nv == 2
+    out = tmp_path / "locked"
+    assert (
+        main([PAPER_ARM, "--lock", "joint1,joint1", "--duration", "0.05", "--no-plots", "-q", "--out", str(out)]) == 0
+    )
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["lock"] == ["joint1"] and doc["joints"] == ["joint2", "joint3"]
 
 
 def test_quiet_in_a_scenario_file(tmp_path, capsys):
@@ -185,5 +192,7 @@ def test_integer_offset_is_written(tmp_path):
 
     robot = load_robot(PAPER_ARM)
     sc = paper_scenario().with_(offset=0, duration=0.05)
-    written = write_results(tmp_path, robot, sc, run(robot, sc), {})
-    assert any(p.name == "summary.json" for p in written)
+    from gvc_pin.results import read_summary
+
+    write_results(tmp_path, robot, sc, run(robot, sc), {})
+    assert read_summary(tmp_path / "summary.json").scenario == sc

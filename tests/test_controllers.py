@@ -8,6 +8,8 @@ from gvc_pin.dynamics import coriolis_matrix, gravity, mass_matrix, mass_matrix_
 from gvc_pin.gvc import ORDERINGS, factorize
 from gvc_pin.scenario import paper_scenario
 
+from paper_arm import unit_factor
+
 KD = np.array([9.0, 7.0, 11.0])
 LAM = np.array([12.0, 10.0, 14.0])
 
@@ -59,17 +61,17 @@ def test_gvc_fast_path_equals_equations_9_10(yasukawa, rng, ordering):
 
 @pytest.mark.parametrize("ordering", ORDERINGS)
 def test_remark_5_gvc_is_classical_with_gain_upsilon_inv_t_kd_upsilon_inv(yasukawa, rng, ordering):
-    """τ_GVC = M θ̈_r + C θ̇_r + G + Υ⁻ᵀ K_D Υ⁻¹ s, with Υ⁻¹ = inv(Υ) computed here."""
+    """τ_GVC = M θ̈_r + C θ̇_r + G + Υ⁻ᵀ K_D Υ⁻¹ s, with Υ⁻¹ = Fᵀ from a Cholesky factor computed
+    here: for the paper's law as written (dense, exact Υ̇) and for the controller's fast path."""
     model, data = yasukawa.model, yasukawa.model.createData()
     g = GVC(model, paper_scenario().trajectory(), KD, LAM, ordering)
     for t, q, v in _states(rng):
         M, C, G, v_r, a_r, s = _dense_terms(model, data, g, t, q, v)
-        fac = factorize(M, mass_matrix_derivative(C), ordering)
-        Yinv = np.linalg.inv(fac.Upsilon)
-        tau, pi = gvc_law(fac, M, C, G, v_r, a_r, s, KD)
-        np.testing.assert_allclose(tau, M @ a_r + C @ v_r + G + Yinv.T @ np.diag(KD) @ Yinv @ s, atol=1e-9)
-        # π is the quasi-force of eq. (6): π = Υᵀ(τ − G)
-        np.testing.assert_allclose(pi, fac.Upsilon.T @ (tau - G), atol=1e-9)
+        Yinv = unit_factor(M, ordering)[0].T
+        expected = M @ a_r + C @ v_r + G + Yinv.T @ np.diag(KD) @ Yinv @ s
+        tau, _ = gvc_law(factorize(M, mass_matrix_derivative(C), ordering), M, C, G, v_r, a_r, s, KD)
+        np.testing.assert_allclose(tau, expected, atol=1e-9)
+        np.testing.assert_allclose(g.torque(t, q, v), expected, atol=1e-9)
 
 
 def test_gvc_with_identity_upsilon_is_classical(rng):

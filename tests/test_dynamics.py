@@ -29,15 +29,17 @@ def test_mass_matrix_derivative_is_c_plus_c_transpose(yasukawa, rng):
 
 
 def test_mdot_minus_2c_is_skew_symmetric(yasukawa, rng):
-    """(P3) xᵀ(½Ṁ − C)x = 0."""
+    """(P3) xᵀ(½Ṁ − C)x = 0, with Ṁ from central differences of CRBA along θ̇."""
     model, data = yasukawa.model, yasukawa.model.createData()
+    eps = 1e-6
     for _ in range(10):
         q, v = _state(rng)
         C = coriolis_matrix(model, data, q, v)
-        S = mass_matrix_derivative(C) - 2 * C
-        np.testing.assert_allclose(S, -S.T, atol=1e-12)
+        Mdot = (mass_matrix(model, data, q + eps * v) - mass_matrix(model, data, q - eps * v)) / (2 * eps)
+        S = Mdot - 2 * C
+        np.testing.assert_allclose(S, -S.T, atol=1e-7)
         x = rng.normal(size=3)
-        assert abs(x @ S @ x) < 1e-12
+        assert abs(x @ S @ x) < 1e-7 * np.abs(S).max() + 1e-9
 
 
 def test_equation_of_motion_matches_rnea(yasukawa, rng):

@@ -31,11 +31,10 @@ def _upsilon(q):
     return np.linalg.inv(L.T), np.diag(Lc) ** 2
 
 
-def _torque(law, t, q, v, traj, kd, lam):
+def _torque(law, t, q, v, M, C, G, traj, kd, lam):
     q_d, v_d, a_d = traj(t)
     e, ev = q_d - q, v_d - v
     v_r, a_r, s = v_d + lam * e, a_d + lam * ev, ev + lam * e
-    M, C, G = paper_arm.mass_matrix(q), _coriolis(q, v), paper_arm.gravity(q)
     if law == "classical":
         return M @ a_r + C @ v_r + G + kd * s
     Y, N = _upsilon(q)
@@ -55,8 +54,9 @@ def _independent_run(law, sc):
     q, v = np.array(sc.start) + sc.offset, np.zeros(3)
 
     def f(t, q, v):
-        tau = _torque(law, t, q, v, traj, kd, lam)
-        return np.linalg.solve(paper_arm.mass_matrix(q), tau - _coriolis(q, v) @ v - paper_arm.gravity(q))
+        M, C, G = paper_arm.mass_matrix(q), _coriolis(q, v), paper_arm.gravity(q)
+        tau = _torque(law, t, q, v, M, C, G, traj, kd, lam)
+        return np.linalg.solve(M, tau - C @ v - G)
 
     n = round(sc.duration / h)
     Q = [q]

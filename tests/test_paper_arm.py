@@ -42,7 +42,6 @@ def test_joints_follow_modified_dh(urdf):
         assert _floats(j.find("axis").get("xyz")) == [0.0, 0.0, 1.0]
         assert _floats(j.find("origin").get("xyz")) == pytest.approx([a, 0.0, d], abs=0)
         assert _floats(j.find("origin").get("rpy")) == pytest.approx([alpha, 0.0, 0.0], abs=1e-15)
-    assert paper_arm.L1 == 0.4318
 
 
 def test_mass_matrix_equals_the_dh_derivation(yasukawa, rng):

@@ -7,8 +7,11 @@ import pytest
 from gvc_pin import run, simulate
 from gvc_pin.controllers import GVC, Classical, SlidingModeController
 from gvc_pin.dynamics import without_gravity
+from gvc_pin.gvc import ORDERINGS
 from gvc_pin.scenario import paper_scenario
 from gvc_pin.simulate import SimulationDiverged
+
+from paper_arm import unit_factor
 
 
 @pytest.fixture(scope="module")
@@ -30,8 +33,13 @@ def test_result_layout(paper_runs):
         np.testing.assert_allclose(np.diff(r.t), 0.005, rtol=1e-9)
         for arr in (r.q, r.v, r.q_des, r.v_des, r.tau, r.e):
             assert arr.shape == (601, 3)
-        np.testing.assert_allclose(r.e_norm, np.linalg.norm(r.q_des - r.q, axis=1), rtol=1e-14)
-        np.testing.assert_allclose(r.ev_norm, np.linalg.norm(r.v_des - r.v, axis=1), rtol=1e-14)
+        # the paper's quintic written out here: θ_d = θi + (θf − θi)(10x³ − 15x⁴ + 6x⁵), x = t / t_f
+        x = np.clip(r.t, 0, 1)[:, None]
+        qi, qf = np.array([np.pi / 3, np.pi, -np.pi / 2]), np.array([-2 * np.pi / 3, 0.0, np.pi / 2])
+        q_des = qi + (qf - qi) * (10 * x**3 - 15 * x**4 + 6 * x**5)
+        v_des = (qf - qi) * (30 * x**2 - 60 * x**3 + 30 * x**4)
+        np.testing.assert_allclose(r.e_norm, np.linalg.norm(q_des - r.q, axis=1), rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(r.ev_norm, np.linalg.norm(v_des - r.v, axis=1), rtol=1e-12, atol=1e-12)
     assert paper_runs["classical"].u is None
     np.testing.assert_allclose(paper_runs["classical"].q[0], np.array(paper_scenario().start) + 0.2)
 
@@ -63,27 +71,29 @@ def _lyapunov_check(result, model, K_D, Lambda, gain):
     return V
 
 
-def test_lyapunov_gvc_equation_15(yasukawa):
+@pytest.mark.parametrize("ordering", ORDERINGS)
+def test_lyapunov_gvc_equation_15(yasukawa, ordering):
     """Along a GVC run d/dt(½ s_uᵀ N s_u) = −s_uᵀ K_D s_u, with s_u = Υ⁻¹ s and N, Υ from a
     Cholesky factorization computed here."""
     sc = paper_scenario().with_(dt=0.001, duration=1.5)
     model = yasukawa.model
     q0, v0 = sc.initial_state(model)
-    r = simulate(model, GVC(model, sc.trajectory(), sc.kd, sc.lam), q0, v0, sc.duration, sc.dt)
+    r = simulate(model, GVC(model, sc.trajectory(), sc.kd, sc.lam, ordering), q0, v0, sc.duration, sc.dt)
     K = np.diag(np.full(3, sc.kd))
 
     def gain(M):
-        Lc = np.linalg.cholesky(M)
-        L = Lc / np.diag(Lc)  # M = L N Lᵀ, Υ = L⁻ᵀ, Υ⁻¹ = Lᵀ
-        return L @ K @ L.T
+        F = unit_factor(M, ordering)[0]  # M = F N Fᵀ, Υ = F⁻ᵀ, Υ⁻¹ = Fᵀ
+        return F @ K @ F.T
 
     # ½ s_uᵀ N s_u evaluated through the recorded u-space quantities agrees with ½ sᵀ M s
     s = (r.v_des - r.v) + sc.lam * r.e
     data = model.createData()
     for k in (0, 300, 1200):
-        Lc = np.linalg.cholesky(pin.crba(model, data, r.q[k]))
-        s_u = (Lc / np.diag(Lc)).T @ s[k]
-        assert 0.5 * s_u @ (r.N[k] * s_u) == pytest.approx(0.5 * s[k] @ pin.crba(model, data, r.q[k]) @ s[k])
+        M = pin.crba(model, data, r.q[k])
+        F, N = unit_factor(M, ordering)
+        np.testing.assert_allclose(r.N[k], N, rtol=1e-12)
+        s_u = F.T @ s[k]
+        assert 0.5 * s_u @ (r.N[k] * s_u) == pytest.approx(0.5 * s[k] @ M @ s[k])
     V = _lyapunov_check(r, model, sc.kd, sc.lam, gain)
     assert np.all(np.diff(V) <= 1e-12)
 

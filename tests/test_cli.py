@@ -94,6 +94,7 @@ def test_missing_file_is_one_line_without_traceback(tmp_path):
         capture_output=True,
         text=True,
         check=False,
+        timeout=120,
     )
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1 and "nope.urdf" in proc.stderr

@@ -10,6 +10,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 import urllib.request
 from pathlib import Path
@@ -279,12 +280,15 @@ def _start_view(tmp_path: Path, *extra: str) -> tuple[subprocess.Popen, str, int
         text=True,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
     )
-    deadline = time.monotonic() + 60
-    for line in proc.stdout:
-        match = re.match(r"meshcat live view: (http://127\.0\.0\.1:\d+/static/) \(server pid (\d+)\)", line)
-        if match:
-            return proc, match.group(1), int(match.group(2))
-        assert time.monotonic() < deadline
+    watchdog = threading.Timer(60, proc.kill)  # a child that hangs silently cannot hang the test
+    watchdog.start()
+    try:
+        for line in proc.stdout:
+            match = re.match(r"meshcat live view: (http://127\.0\.0\.1:\d+/static/) \(server pid (\d+)\)", line)
+            if match:
+                return proc, match.group(1), int(match.group(2))
+    finally:
+        watchdog.cancel()
     proc.kill()
     pytest.fail(f"--view printed no URL; stderr: {proc.stderr.read()}")
 

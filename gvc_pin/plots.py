@@ -29,6 +29,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
+from scipy.integrate import cumulative_trapezoid
 
 from .simulate import SimulationResult
 
@@ -158,7 +159,11 @@ def figure2(
     ref = _first(gvc, classical)
     t_f = _end_of_motion(ref, t_f)
     fig, (a, b, c, d) = _new_figure(_title(2, "trajectories and joint position errors", label))
-    n = ref.q_des.shape[1]
+    n = ref.v_des.shape[1]
+    theta_d, theta_label = ref.q_des, r"\theta_{{d,{k}}}"
+    if ref.q_des.shape[1] != n:  # continuous joints (cos, sin): show the joint angle travelled instead
+        theta_d = cumulative_trapezoid(ref.v_des, ref.t, axis=0, initial=0.0)
+        theta_label = r"\theta_{{d,{k}}} - \theta_{{d,{k}}}(0)"
 
     _time_axes(
         a,
@@ -167,7 +172,7 @@ def figure2(
         r"$\dot\theta_d$ [rad/s]",
         t_f,
     )
-    _joint_series(a, ref.t, ref.q_des, r"\theta_{{d,{k}}}")
+    _joint_series(a, ref.t, theta_d, theta_label)
     _joint_series(a, ref.t, ref.v_des, r"\dot\theta_{{d,{k}}}", {"linestyle": "--"})
     _legend(a, 2 * n)
 

@@ -13,6 +13,7 @@ import pytest
 from _robot_urdfs import INERTIA, joint, link, robot, two_link, write
 
 from gvc_pin.cli import main
+from gvc_pin.plots import figure2
 from gvc_pin.robot import list_stock_robots, load_robot
 from gvc_pin.scenario import Scenario, default_scenario, make_controller, run
 from gvc_pin.simulate import simulate
@@ -267,3 +268,17 @@ def test_from_repeats_a_locked_stock_run(tmp_path, capsys):
     assert a["robot"] == "panda" and a["lock"] == b["lock"] == fingers.split(",")
     assert a["results"]["gvc"]["at"] == b["results"]["gvc"]["at"]
     assert (first / "gvc.csv").read_text() == (again / "gvc.csv").read_text()
+
+
+def test_figure_2_shows_joint_angles_of_a_continuous_joint(tmp_path):
+    """Panel (a) plots one desired angle per joint (not cos and sin), ending at the angle travelled:
+    the short way from 2.8 to -2.8 rad is 2π - 5.6 rad; joint 2 goes from 0.2 to 1.0 rad."""
+    path = write(tmp_path, two_link(kind1="continuous", axis1="0 0 1", extra2="", inertia2=INERTIA))
+    r = load_robot(path)
+    q0 = pin.integrate(r.model, pin.neutral(r.model), np.array([2.8, 0.2]))
+    q1 = pin.integrate(r.model, pin.neutral(r.model), np.array([-2.8, 1.0]))
+    res = run(r, Scenario(start=tuple(q0), goal=tuple(q1), duration=1.5, dt=0.001))
+    a = figure2(res["gvc"], res["classical"]).axes[0]
+    angles = [line for line in a.get_lines() if line.get_linestyle() == "-" and len(line.get_xdata()) > 2]
+    assert len(angles) == 2
+    np.testing.assert_allclose([line.get_ydata()[-1] for line in angles], [2 * np.pi - 5.6, 0.8], atol=1e-6)

@@ -321,20 +321,24 @@ def _load_stock(name: str) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryMo
     return wrapper.model, wrapper.visual_model, wrapper.collision_model, np.array(wrapper.q0, dtype=float), urdf
 
 
+def _first_line(exc: Exception) -> str:
+    """The first line of an exception's message (Pinocchio's can run to many lines)."""
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
 def _load_file(path: Path) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, np.ndarray, list[str]]:
     notes: list[str] = []
     try:
         model = pin.buildModelFromUrdf(str(path))
     except (RuntimeError, ValueError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise _fail(path, f"Pinocchio cannot parse it ({first}); give a valid URDF") from None
+        raise _fail(path, f"Pinocchio cannot parse it ({_first_line(exc)}); give a valid URDF") from None
     try:
         dirs = [str(path.parent)]
         visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL, package_dirs=dirs)
         collision = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION, package_dirs=dirs)
     except (RuntimeError, ValueError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        notes.append(f"{path}: geometry not loaded ({first}); the dynamics do not need it")
+        notes.append(f"{path}: geometry not loaded ({_first_line(exc)}); the dynamics do not need it")
         visual, collision = pin.GeometryModel(), pin.GeometryModel()
     q_ref = pin.neutral(model)
     srdf = path.with_suffix(".srdf")
@@ -378,8 +382,7 @@ def check_mass_matrix(model: pin.Model, q: np.ndarray, source: str) -> None:
     inertia of its own (a massless last link, say).
     """
     data = model.createData()
-    M = pin.crba(model, data, q)
-    M = np.triu(M) + np.triu(M, 1).T
+    M = pin.crba(model, data, q)  # symmetric (Pinocchio's Python crba fills both triangles)
     scale = max(float(np.max(np.abs(np.diag(M)))), 1e-300)
     L = M.copy()
     singular: list[int] = []

@@ -144,12 +144,11 @@ def paper_scenario() -> Scenario:
     return Scenario(start=(np.pi / 3, np.pi, -np.pi / 2), goal=(-2 * np.pi / 3, 0.0, np.pi / 2))
 
 
-PAPER_DT = 0.005
 STABLE_STEP = 2.0
 """h · rate kept at or below this (RK4's real stability interval ends at 2.785)."""
 
 
-def stable_dt(model: pin.Model, configurations, kd: float | tuple[float, ...], dt: float = PAPER_DT) -> float:
+def stable_dt(model: pin.Model, configurations, kd: float | tuple[float, ...], dt: float = Scenario.dt) -> float:
     """``dt`` (the paper's 0.005 s), divided by the smallest whole number n for which
     h · max K_D / λ_min(M) ≤ 2 at every given configuration.
 
@@ -163,7 +162,7 @@ def stable_dt(model: pin.Model, configurations, kd: float | tuple[float, ...], d
     lam_min = np.inf
     for q in configurations:
         M = pin.crba(model, data, np.asarray(q, dtype=float))
-        lam_min = min(lam_min, float(np.linalg.eigvalsh(np.triu(M) + np.triu(M, 1).T)[0]))
+        lam_min = min(lam_min, float(np.linalg.eigvalsh(M)[0]))
     rate = float(np.max(kd)) / lam_min
     return dt / max(1, int(np.ceil(dt * rate / STABLE_STEP - 1e-12)))
 

@@ -193,7 +193,6 @@ class _Visualizer(MeshcatVisualizer):
 
 @dataclass(frozen=True)
 class _Copy:
-    controller: str
     arm: MeshcatVisualizer
     ghost: MeshcatVisualizer
     q: np.ndarray
@@ -291,7 +290,7 @@ class Scene:
         label[:3, 3] = [0.0, 0.0, self.bounds[1][2] + 0.05 * self.reach]
         self.viewer[f"{root}/label"].set_transform(label)
         self.viewer[root].set_transform(pin.SE3(np.eye(3), self.offsets[name]).homogeneous)
-        return _Copy(name, arm, ghost, result.q, result.q_des)
+        return _Copy(arm, ghost, result.q, result.q_des)
 
     def _set_stage(self) -> None:
         """A light background, the grid under the lowest point, no world axes (no robot stands at the
@@ -328,8 +327,8 @@ class Scene:
             c.arm.display(c.q[k])
             c.ghost.display(c.q_des[k])
 
-    def animation(self, fps: float = FPS) -> tuple[meshcat.animation.Animation, np.ndarray]:
-        """A meshcat animation of the rows :func:`replay_rows` picks; returns it and those rows.
+    def animation(self, fps: float = FPS) -> meshcat.animation.Animation:
+        """A meshcat animation of the rows :func:`replay_rows` picks.
 
         Keyframe times are the recorded times (key = t · fps frames at ``fps`` frames per second).
         """
@@ -340,7 +339,7 @@ class Scene:
             frame = anim.at_frame(self.viewer, float((self.t[k] - self.t[0]) * exact_fps))
             with self._viewing(frame):
                 self.show(int(k))
-        return anim, rows
+        return anim
 
     @contextlib.contextmanager
     def _viewing(self, viewer: Any) -> Iterator[None]:
@@ -423,7 +422,7 @@ def html(robot: Robot, results: Mapping[str, SimulationResult], fps: float = FPS
     window = _RecordingWindow()
     viewer = meshcat.Visualizer(window=window)
     scene = Scene(viewer, robot, results)
-    anim, _ = scene.animation(fps)
+    anim = scene.animation(fps)
     viewer.set_animation(anim, play=True, repetitions=1_000_000)
     viewer_js = VIEWER_JS.read_text(encoding="utf-8").replace("</script", "<\\/script")
     commands = ",\n".join(f'"{base64.b64encode(c).decode("ascii")}"' for c in window.commands)

@@ -6,8 +6,10 @@ import subprocess
 import sys
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
+from gvc_pin import load_robot
 from gvc_pin.cli import main
 
 from conftest import YASUKAWA
@@ -62,9 +64,23 @@ def test_summary_json(paper_out):
         res = doc["results"][name]
         assert set(res["at"]) == {"0.5", "1", "1.5", "2", "3"}
         assert len(res["max_abs_tau"]) == 3
-    _, data = _read(paper_out / "gvc.csv")
-    assert doc["results"]["gvc"]["at"]["3"]["e_norm"] == data[-1, 16]
-    assert doc["results"]["gvc"]["min_yinv_norm"] == data[:, -1].min() > 1
+    # the table's numbers recomputed from the CSV's states: ‖θ_d − θ‖, max |τ|, and ‖Υ⁻¹‖₂ = ‖Lᵀ‖₂
+    # with L from a Cholesky factor of M computed here
+    header, data = _read(paper_out / "gvc.csv")
+    col = {h: data[:, i] for i, h in enumerate(header)}
+    q = np.column_stack([col[f"q_{k}"] for k in (1, 2, 3)])
+    qd = np.column_stack([col[f"q_des_{k}"] for k in (1, 2, 3)])
+    tau = np.column_stack([col[f"tau_{k}"] for k in (1, 2, 3)])
+    gvc = doc["results"]["gvc"]
+    assert gvc["at"]["3"]["e_norm"] == pytest.approx(np.linalg.norm(qd[-1] - q[-1]), rel=1e-12)
+    np.testing.assert_allclose(gvc["max_abs_tau"], np.abs(tau).max(axis=0), rtol=1e-12)
+    robot = load_robot(YASUKAWA)
+    data_ = robot.model.createData()
+    norms = []
+    for qk in q:
+        Lc = np.linalg.cholesky(pin.crba(robot.model, data_, qk))
+        norms.append(np.linalg.norm((Lc / np.diag(Lc)).T, 2))
+    assert gvc["min_yinv_norm"] == pytest.approx(min(norms), rel=1e-10) and min(norms) > 1
 
 
 @pytest.mark.parametrize(

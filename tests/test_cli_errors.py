@@ -51,8 +51,7 @@ def one_error_line(capsys, *argv: str) -> str:
 )
 def test_bad_option(capsys, tmp_path, option, value, expected):
     line = one_error_line(capsys, PAPER_ARM, f"{option}={value}", "--out", str(tmp_path))
-    assert expected in line
-    assert option.lstrip("-") in line or "not a number" in line or "must be" in line
+    assert expected in line and option in line
 
 
 def test_unknown_lock_joint_names_the_joints(capsys, tmp_path):

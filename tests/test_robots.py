@@ -104,9 +104,11 @@ def test_lock_reduces_nv_and_keeps_the_reference_posture(tmp_path):
 
 
 def test_lock_makes_a_massless_finger_usable():
-    # bravo7_gripper's finger links are massless (M singular); frozen, the arm runs
+    # bravo7_gripper's finger links are massless (M singular); frozen, the arm's M is regular
     r = load_robot("bravo7_gripper", lock=["bravo_finger1_joint", "bravo_finger2_joint"])
     assert r.nv == 6
+    M = pin.crba(r.model, r.model.createData(), r.q_reference)
+    assert np.linalg.eigvalsh(M)[0] > 1e-6 * np.abs(M).max()
 
 
 # --- continuous, prismatic and mimic joints -----------------------------------------------------
@@ -201,6 +203,19 @@ def test_controller_compensates_the_damping_it_shares_with_the_plant(tmp_path):
         a, b = run(damped, sc, (name,))[name], run(plain, sc, (name,))[name]
         np.testing.assert_allclose(a.q, b.q, atol=1e-10)  # the same closed loop
         np.testing.assert_allclose(a.tau - b.tau, a.v * [0.8, 0.3], atol=1e-9)  # τ differs by D θ̇
+
+
+class ConstantTorque(ZeroTorque):
+    def torque(self, t, q, v):
+        return np.full(self.nv, 0.05)
+
+
+def test_armature_slows_the_simulated_plant_as_the_reflected_inertia_says(tmp_path):
+    """A spinner with I = 0.01 and armature a = 0.04 under τ = 0.05: θ̇(t) = τ t / (I + a) = t."""
+    r = load_robot(spinner(tmp_path, None))
+    r.model.armature = np.array([0.04])
+    res = simulate(r.model, ConstantTorque(r.model), pin.neutral(r.model), np.zeros(1), duration=1.0, dt=0.01)
+    np.testing.assert_allclose(res.v[:, 0], res.t, atol=1e-12)
 
 
 def test_armature_is_in_M_and_in_aba(tmp_path):

@@ -21,6 +21,8 @@ K_D s for the classical law, F K_D Fᵀ s for the GVC law.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import blas, lapack
@@ -28,6 +30,29 @@ from scipy.linalg import blas, lapack
 from .dynamics import mass_matrix_derivative, without_gravity
 from .gvc import ORDERINGS, Factorization, Ordering, coriolis, factorize, quasi_velocities
 from .trajectory import Trajectory, sample
+
+PAPER_CONTROLLERS = ("classical", "gvc")
+"""The two laws the paper compares (Figures 2-4 need both)."""
+
+
+@dataclass(frozen=True)
+class Style:
+    """How a controller is shown: its label in tables and legends and its colour (hex RGB)."""
+
+    label: str
+    color: str
+
+
+STYLES = {"classical": Style("CL (eq. 8)", "#d95319"), "gvc": Style("GVC (eq. 10)", "#0072bd")}
+PALETTE = ("#0072bd", "#d95319", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f")
+"""Colours of the controllers that have none of their own, in order of appearance."""
+
+
+def style(name: str, index: int = 0) -> Style:
+    """The label and colour of controller ``name``, the ``index``-th of a run (its palette slot
+    when it has no colour of its own)."""
+    return STYLES.get(name) or Style(name, PALETTE[index % len(PALETTE)])
+
 
 TABLE_SIZE = 50_000
 """At most this many reference samples are prepared ahead of a simulation (some 30 MB at 7 DoF)."""

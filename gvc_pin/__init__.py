@@ -5,26 +5,48 @@ the classical Slotine-Li controller (eq. 8) and the same written in inertial qua
 (eqs. 2-6, 9, 10), simulated with Pinocchio's ABA and fixed-step RK4.
 """
 
-from .controllers import GVC, Classical
+from . import results
+from .controllers import (
+    GVC,
+    NQV,
+    Classical,
+    Controller,
+    available_controllers,
+    controller_class,
+    make_controller,
+    register_controller,
+)
+from .plant import Plant
+from .results import load_results
 from .robot import Robot, RobotError, load_robot
 from .scenario import Scenario, paper_scenario, run
-from .simulate import SimulationDiverged, SimulationResult, read_csv, simulate
+from .simulate import Conditions, SimulationDiverged, SimulationResult, read_csv, simulate
 from .trajectory import Quintic
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "GVC",
+    "NQV",
     "Classical",
+    "Conditions",
+    "Controller",
+    "Plant",
     "Quintic",
     "Robot",
     "RobotError",
     "Scenario",
     "SimulationDiverged",
     "SimulationResult",
+    "available_controllers",
+    "controller_class",
+    "load_results",
     "load_robot",
+    "make_controller",
     "paper_scenario",
     "read_csv",
+    "register_controller",
+    "results",
     "run",
     "simulate",
 ]

@@ -16,9 +16,13 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from .controllers import GVC, Classical
+from .controllers import PAPER_CONTROLLERS
+from .gvc import ORDERINGS
 from .robot import Robot, load_robot
-from .scenario import CONTROLLERS, Scenario, default_scenario, run
+from .scenario import Scenario, controllers_of, default_scenario, run
+from .trajectory import sample
+
+CL, GVC = PAPER_CONTROLLERS
 
 RAW_CALLS = ("crba", "computeCoriolisMatrix", "computeGeneralizedGravity", "rnea", "aba", "cholesky.decompose")
 
@@ -69,9 +73,15 @@ def stage_times(scenario: Scenario) -> np.ndarray:
 def _torque_call(controller, scenario: Scenario, q: np.ndarray, v: np.ndarray) -> Callable[[], object]:
     """One torque evaluation per call, cycling over the stage times (prepared, as simulate does)."""
     times = stage_times(scenario)
-    controller.prepare(times)
-    ts = itertools.cycle(times.tolist())
-    return lambda: controller.torque(next(ts), q, v)
+    q_d, v_d, a_d = sample(controller.trajectory, times)
+    ws = controller.workspace()
+    stages = itertools.cycle(list(zip(times.tolist(), zip(q_d, v_d, a_d, strict=True), strict=True)))
+
+    def call():
+        t, ref = next(stages)
+        return controller.torque(ws, t, q, v, ref)
+
+    return call
 
 
 def _raw_calls(model: pin.Model, q: np.ndarray, v: np.ndarray) -> dict[str, Callable[[], object]]:
@@ -93,12 +103,12 @@ def naive_run(model: pin.Model, scenario: Scenario) -> dict[str, float]:
     trajectory = scenario.trajectory(model)
     q0, v0 = scenario.initial_state(model)
     nv = model.nv
-    kd = np.broadcast_to(np.asarray(scenario.kd, dtype=float), (nv,))
+    kd = np.broadcast_to(np.asarray(9.0 if scenario.kd is None else scenario.kd, dtype=float), (nv,))
     lam = np.broadcast_to(np.asarray(scenario.lam, dtype=float), (nv,))
     data = model.createData()
     t = np.arange(round(scenario.duration / scenario.dt) + 1) * scenario.dt
     out = {}
-    for name in ("classical", "gvc"):
+    for name in (CL, GVC):
 
         def torque(tk, q, v, name=name):
             q_d, v_d, a_d = trajectory(tk)
@@ -107,7 +117,7 @@ def naive_run(model: pin.Model, scenario: Scenario) -> dict[str, float]:
             M = pin.crba(model, data, q)
             C = pin.computeCoriolisMatrix(model, data, q, v).copy()
             G = pin.computeGeneralizedGravity(model, data, q).copy()
-            if name == "classical":  # eq. (8)
+            if name == CL:  # eq. (8)
                 return M @ a_r + C @ v_r + G + kd * s, None
             Lc = np.linalg.cholesky(M)  # M = L N Lᵀ, Υ = L⁻ᵀ
             N = np.diag(Lc) ** 2
@@ -145,25 +155,22 @@ def bench(robot: Robot, scenario: Scenario) -> dict[str, dict[str, float]]:
     """The table of ``gvc-sim --bench``: per-call costs (µs) and their ratios."""
     warm_up()
     model = robot.model
-    trajectory = scenario.trajectory(model)
     q, _ = scenario.initial_state(model)
     v = np.full(model.nv, 0.7)
-    controllers = {
-        "classical": Classical(model, trajectory, scenario.kd, scenario.lam),
-        "gvc (loduha-ravani)": GVC(model, trajectory, scenario.kd, scenario.lam, "loduha-ravani"),
-        "gvc (jain-rodriguez)": GVC(model, trajectory, scenario.kd, scenario.lam, "jain-rodriguez"),
-    }
+    lr, jr = (controllers_of(model, scenario.with_(ordering=o), PAPER_CONTROLLERS) for o in ORDERINGS)
+    controllers = {CL: lr[CL], f"{GVC} (loduha-ravani)": lr[GVC], f"{GVC} (jain-rodriguez)": jr[GVC]}
     timed = median_us(
         {**_raw_calls(model, q, v), **{name: _torque_call(c, scenario, q, v) for name, c in controllers.items()}}
     )
     raw = {name: timed[name] for name in RAW_CALLS}
     per_call = {name: timed[name] for name in controllers}
+    per_call["classical"] = per_call.pop(CL)
 
     steps = len(np.arange(round(scenario.duration / scenario.dt) + 1)) - 1
     ours, naive, loop = [], [], []
     for _ in range(3):  # interleaved, like the per-call timings
         start = time.perf_counter()
-        results = run(robot, scenario)
+        results = run(robot, scenario, PAPER_CONTROLLERS)
         ours.append(time.perf_counter() - start)
         loop.append({name: r.wall_time / steps * 1e6 for name, r in results.items()})
         naive.append(sum(naive_run(model, scenario).values()))
@@ -172,13 +179,13 @@ def bench(robot: Robot, scenario: Scenario) -> dict[str, dict[str, float]]:
     naive_step = statistics.median(naive) / (2 * steps) * 1e6
 
     as_written = raw["crba"] + raw["computeCoriolisMatrix"] + raw["computeGeneralizedGravity"]
-    gvc = per_call["gvc (loduha-ravani)"]
+    gvc = per_call[f"{GVC} (loduha-ravani)"]
     ratios = {
         "classical / (crba + Coriolis + gravity)": per_call["classical"] / as_written,
         "classical / (2 rnea), the calls it makes": per_call["classical"] / (2 * raw["rnea"]),
         "gvc / (crba + Coriolis + gravity + decompose)": gvc / (as_written + raw["cholesky.decompose"]),
         "gvc / (2 rnea + crba), the calls it makes": gvc / (2 * raw["rnea"] + raw["crba"]),
-        "RK4 step gvc / (4 aba)": rk4["gvc"] / (4 * raw["aba"]),
+        "RK4 step gvc / (4 aba)": rk4[GVC] / (4 * raw["aba"]),
         "gvc-sim run / naive loop, per simulated step": ours_step / naive_step,
     }
     return {
@@ -199,20 +206,12 @@ def scaling_row(robot: Robot, scenario: Scenario, steps: int = 200) -> dict[str,
     model = robot.model
     q, _ = scenario.initial_state(model)
     v = np.full(model.nv, 0.7)
-    trajectory = scenario.trajectory(model)
-    cl = Classical(model, trajectory, scenario.kd, scenario.lam)
-    gvc = GVC(model, trajectory, scenario.kd, scenario.lam, scenario.ordering)
-    timed = median_us(
-        {
-            **_raw_calls(model, q, v),
-            "classical": _torque_call(cl, scenario, q, v),
-            "gvc": _torque_call(gvc, scenario, q, v),
-        }
-    )
+    built = controllers_of(model, scenario, PAPER_CONTROLLERS)
+    timed = median_us({**_raw_calls(model, q, v), **{n: _torque_call(c, scenario, q, v) for n, c in built.items()}})
     short = scenario.with_(duration=steps * scenario.dt)
-    step = {name: [] for name in CONTROLLERS}
+    step = {name: [] for name in PAPER_CONTROLLERS}
     for _ in range(3):
-        for name in CONTROLLERS:
+        for name in PAPER_CONTROLLERS:
             step[name].append(run(robot, short, (name,))[name].wall_time / steps * 1e6)
     raw = timed["crba"] + timed["computeCoriolisMatrix"] + timed["computeGeneralizedGravity"]
     raw += timed["cholesky.decompose"]
@@ -220,11 +219,11 @@ def scaling_row(robot: Robot, scenario: Scenario, steps: int = 200) -> dict[str,
         "nv": float(model.nv),
         "crba+C+G+chol": raw,
         "aba": timed["aba"],
-        "classical": timed["classical"],
-        "gvc": timed["gvc"],
-        "gvc/raw": timed["gvc"] / raw,
-        "RK4 step CL": statistics.median(step["classical"]),
-        "RK4 step GVC": statistics.median(step["gvc"]),
+        "classical": timed[CL],
+        "gvc": timed[GVC],
+        "gvc/raw": timed[GVC] / raw,
+        "RK4 step CL": statistics.median(step[CL]),
+        "RK4 step GVC": statistics.median(step[GVC]),
     }
 
 

@@ -14,12 +14,15 @@ from difflib import get_close_matches
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
+from .controllers import PAPER_CONTROLLERS, describe, resolve
 from .gvc import ORDERINGS
+from .metrics import metrics
 from .results import read_summary, write_results
 from .robot import Robot, list_stock_robots, load_robot
-from .scenario import CONTROLLERS, Scenario, default_scenario, from_coordinates, run, stable_dt
-from .simulate import SimulationDiverged, SimulationResult
+from .scenario import Scenario, default_scenario, from_coordinates, run, stable_step
+from .simulate import MAX_STEPS, SimulationDiverged, SimulationResult, time_grid
 
 REPORT_TIMES = (0.5, 1.0, 1.5, 2.0, 3.0)
 
@@ -58,6 +61,77 @@ def _positive(text: str) -> float:
     return value
 
 
+def _nonnegative_numbers(text: str) -> tuple[float, ...]:
+    values = _numbers(text)
+    if any(x < 0 for x in values):
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
+    return values
+
+
+def _pair(text: str) -> tuple[float, float]:
+    values = _nonnegative_numbers(text)
+    if len(values) > 2:
+        raise argparse.ArgumentTypeError(f"{text!r} has {len(values)} values; give one or two numbers >= 0")
+    return (values[0], values[1] if len(values) == 2 else 0.0)
+
+
+def _percent(text: str) -> float:
+    (value,) = _nonnegative_numbers(text) if "," not in text else (float("nan"),)
+    if not 0 <= value < 100:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a percentage in [0, 100)")
+    return value
+
+
+def _whole(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
+    return value
+
+
+def _payload(text: str) -> tuple[float, str | None]:
+    mass, _, frame = text.partition("@")
+    value = _positive(mass) if mass.strip() not in ("0", "0.0") else 0.0
+    if "@" in text and not frame.strip():
+        raise argparse.ArgumentTypeError(f"{text!r} names no frame after @; give MASS@FRAME or MASS")
+    return value, frame.strip() or None
+
+
+def _limit(text: str) -> tuple[float, ...] | str:
+    if text.strip().lower() == "urdf":
+        return "urdf"
+    values = _numbers(text)
+    if any(x <= 0 for x in values):
+        raise argparse.ArgumentTypeError(f"{text!r} must be positive (N m), or urdf")
+    return values
+
+
+def _controllers(text: str) -> tuple[str, ...]:
+    try:
+        return resolve(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _out_dir(text: str) -> Path:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("'' is not a directory name; give --out DIR")
+    return Path(text)
+
+
 def _names(text: str) -> tuple[str, ...]:
     names = tuple(dict.fromkeys(x.strip() for x in text.split(",") if x.strip()))
     if not names:
@@ -91,8 +165,18 @@ def build_parser() -> argparse.ArgumentParser:
         type=Path,
         help="repeat the run recorded in DIR/summary.json; options given here override the file's",
     )
-    p.add_argument("--controller", choices=(*CONTROLLERS, "both"), help="which controller(s) to run (default both)")
-    p.add_argument("--kd", type=_numbers, help="K_D diagonal: one value or one per joint (default 9)")
+    p.add_argument(
+        "--controller",
+        type=_controllers,
+        metavar="NAME[,NAME...]|all",
+        help="which controllers to run (default classical,gvc, the paper's; see --list-controllers)",
+    )
+    p.add_argument("--list-controllers", action="store_true", help="list the controllers, their laws and sources")
+    p.add_argument(
+        "--kd",
+        type=_numbers,
+        help="K_D diagonal: one value or one per joint (default 9; nqv's is a rate, default 3 1/s)",
+    )
     p.add_argument("--lambda", dest="lam", type=_numbers, help="Λ diagonal: one value or one per joint (default 12)")
     p.add_argument("--dt", type=_positive, help="RK4 step in s (default 0.005, smaller when the arm's gains need it)")
     p.add_argument("--duration", type=_positive, help="simulated time in s (default 3)")
@@ -105,14 +189,36 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="hold the torque over each RK4 step (default: controller at every stage)",
     )
-    p.add_argument("--out", type=Path, default=Path("results"), help="output directory (default results/)")
+    c = p.add_argument_group("conditions (plant, actuators, sensors; all off by default)")
+    c.add_argument(
+        "--payload", type=_payload, metavar="MASS[@FRAME]", help="point mass in kg at a frame (default the last)"
+    )
+    c.add_argument(
+        "--model-error", type=_percent, metavar="PCT", help="perturb the plant's inertias at random by ±PCT %%"
+    )
+    c.add_argument("--seed", type=_seed, help="seed of --model-error and --noise (default 0)")
+    c.add_argument("--plant", metavar="FILE.urdf", help="integrate another URDF of the same arm as the plant")
+    c.add_argument("--friction", type=_pair, metavar="VISCOUS[,COULOMB]", help="unmodelled joint friction of the plant")
+    c.add_argument(
+        "--torque-limit", type=_limit, metavar="LIST|urdf", help="|τ_k| <= limit (N m), or the URDF's effort"
+    )
+    c.add_argument(
+        "--noise", type=_pair, metavar="SIGMA_Q,SIGMA_V", help="Gaussian noise on the θ, θ̇ the controller reads"
+    )
+    c.add_argument("--control-rate", type=_positive, metavar="HZ", help="run the controller at HZ, zero-order hold")
+    c.add_argument("--gamma", type=_nonnegative_numbers, help="adaptation gain Γ of the adaptive laws (default 1)")
+    p.add_argument("--record-every", type=_whole, metavar="K", help="record every K-th RK4 step (default: ~5 ms apart)")
+    p.add_argument("--record-dt", type=_positive, metavar="T", help="record a step every T seconds (rounded to steps)")
+    p.add_argument("--max-steps", type=_whole, help=f"refuse runs of more RK4 steps than this (default {MAX_STEPS})")
+    p.add_argument("--out", type=_out_dir, default=Path("results"), help="output directory (default results/)")
     p.add_argument("--bench", action="store_true", help="time the controllers, an RK4 step and raw Pinocchio calls")
     p.add_argument(
         "--bench-scaling",
         action="store_true",
         help="time the controllers against nv: the paper's arm, ur5, panda (no fingers) and a 30-link chain",
     )
-    p.add_argument("--no-plots", action="store_true", help="do not write figure2-4")
+    p.add_argument("--no-plots", action="store_true", help="do not write the figures")
+    p.add_argument("--show", action="store_true", help="also open the figures in a window (where a display exists)")
     p.add_argument(
         "--format", choices=("png", "pdf", "svg"), default="png", help="file format of the figures (default png)"
     )
@@ -145,14 +251,24 @@ def _configuration(values: tuple[float, ...] | None, name: str, robot: Robot) ->
     return tuple(from_coordinates(robot.model, values).tolist())
 
 
-def configure(args: argparse.Namespace, robot: Robot, base: Scenario | None = None) -> Scenario:
+def configure(
+    args: argparse.Namespace,
+    robot: Robot,
+    base: Scenario | None = None,
+    controllers: tuple[str, ...] = PAPER_CONTROLLERS,
+) -> Scenario:
     """The scenario of a command line: ``base`` (default: the robot's) with the options given.
 
     Without ``--dt`` (and without a recorded run) the step is the paper's 0.005 s, made smaller
-    when the arm and the gains need it (:func:`gvc_pin.scenario.stable_dt`; never for the
-    paper's arm and gains)."""
+    when the arm, the gains and the chosen controllers need it
+    (:func:`gvc_pin.scenario.stable_dt`; never for the paper's arm and gains). A ``--dt`` beyond
+    that stable step is kept, with a warning quoting the stable step."""
     n = robot.nv
-    scenario = (base or default_scenario(robot)).with_(
+    payload = getattr(args, "payload", None)
+    record_every = args.record_every
+    if args.record_dt is not None and record_every is None:
+        record_every = -1  # resolved below, once dt is known
+    scenario = (base or default_scenario(robot, controllers)).with_(
         start=_configuration(args.start, "start", robot),
         goal=_configuration(args.goal, "goal", robot),
         kd=_gain(args.kd, "kd", n),
@@ -161,10 +277,68 @@ def configure(args: argparse.Namespace, robot: Robot, base: Scenario | None = No
         duration=args.duration,
         ordering=args.ordering,
         sampled=args.sampled,
+        gamma=None if args.gamma is None else (args.gamma[0] if len(args.gamma) == 1 else args.gamma),
+        payload=None if payload is None else payload[0],
+        payload_frame=None if payload is None else payload[1],
+        model_error=args.model_error,
+        seed=args.seed,
+        plant=args.plant,
+        friction=args.friction,
+        torque_limit=None if args.torque_limit is None else _gain_or_word(args.torque_limit, "torque-limit", n),
+        noise=args.noise,
+        control_rate=args.control_rate,
+        max_steps=args.max_steps,
     )
-    if args.dt is None and (base is None or args.kd is not None):
-        scenario = scenario.with_(dt=stable_dt(robot.model, (scenario.start, scenario.goal), scenario.kd))
+    if args.dt is None and (base is None or args.kd is not None or args.controller is not None):
+        scenario = scenario.with_(dt=stable_step(robot, scenario, controllers))
+    elif args.dt is not None:
+        stable = stable_step(robot, scenario.with_(dt=Scenario.dt), controllers)
+        if args.dt > stable * (1 + 1e-9):
+            warn(
+                f"--dt {args.dt:g} is beyond the RK4 stability limit of this closed loop (stable step {stable:.3g} s "
+                "for these gains and controllers); the run may diverge"
+            )
+    if args.dt is not None and args.duration is None and args.dt > scenario.duration:
+        raise UsageError(
+            f"--dt {args.dt:g} is longer than the duration {scenario.duration:g} s; give --dt <= --duration"
+        )
+    if record_every == -1:
+        record_every = max(1, round(args.record_dt / scenario.dt))
+    if record_every is not None:
+        scenario = scenario.with_(record_every=record_every)
     return scenario
+
+
+def _gain_or_word(values, name: str, n: int):
+    return values if isinstance(values, str) else _gain(values, name, n)
+
+
+def warn(message: str) -> None:
+    """A warning on stderr, one line."""
+    print(f"gvc-sim: warning: {message}", file=sys.stderr)
+
+
+OPTION_OF = {
+    "dt": "--dt",
+    "duration": "--duration",
+    "max_steps": "--max-steps",
+    "kd": "--kd",
+    "lambda": "--lambda",
+    "torque_limit": "--torque-limit",
+    "control_rate": "--control-rate",
+    "model_error": "--model-error",
+    "record_every": "--record-every",
+    "gamma": "--gamma",
+    "noise": "--noise",
+    "payload": "--payload",
+}
+"""Library parameter names and the options that set them (for the CLI's messages)."""
+_PARAMETER = re.compile(r"(?<![\w-])(" + "|".join(OPTION_OF) + r")(?![\w-])")
+
+
+def as_options(message: str) -> str:
+    """A library message with its parameter names (``dt``, ``kd``) as the options (``--dt``)."""
+    return _PARAMETER.sub(lambda m: OPTION_OF[m.group(1)], message)
 
 
 def _given(argv: Sequence[str]) -> set[str]:
@@ -229,13 +403,16 @@ def list_robots() -> str:
 
 
 def summarize(results: dict[str, SimulationResult], scenario: Scenario) -> dict:
-    """The numbers of the comparison table, by controller."""
+    """The numbers of the comparison table and of summary.json, by controller: ‖θ̃‖, ‖θ̃̇‖ and K
+    at the report times (recorded rows nearest to them), the metrics of :mod:`gvc_pin.metrics`,
+    and the controller's parameters."""
     out = {}
     for name, r in results.items():
         times = [t for t in REPORT_TIMES if t <= r.t[-1] + 1e-9]
         if not times or times[-1] < r.t[-1] - 1e-9:
             times.append(float(r.t[-1]))  # always report the end of the run
         row = {
+            "label": r.label,
             "at": {
                 f"{t:g}": {
                     "e_norm": float(r.e_norm[r.index(t)]),
@@ -244,7 +421,9 @@ def summarize(results: dict[str, SimulationResult], scenario: Scenario) -> dict:
                 }
                 for t in times
             },
+            "metrics": metrics(r, scenario.t_f),
             "max_abs_tau": np.abs(r.tau).max(axis=0).tolist(),
+            "params": dict(r.params),
             "wall_time_s": r.wall_time,
         }
         if r.yinv_norm is not None:
@@ -253,8 +432,17 @@ def summarize(results: dict[str, SimulationResult], scenario: Scenario) -> dict:
     return out
 
 
-LABELS = {"classical": "CL (eq. 8)", "gvc": "GVC (eq. 10)"}
 QUANTITIES = (("e_norm", "‖θ̃‖", "rad"), ("ev_norm", "‖θ̃̇‖", "rad/s"), ("kinetic_energy", "K", "J"))
+METRIC_ROWS = (
+    ("iae", "∫‖θ̃‖dt", "rad s"),
+    ("ise", "∫‖θ̃‖²dt", "rad² s"),
+    ("rms_after_tf", "RMS ‖θ̃‖, t > t_f", "rad"),
+    ("max_after_tf", "max ‖θ̃‖, t > t_f", "rad"),
+    ("effort", "∫‖τ‖²dt", "N² m² s"),
+    ("saturated_fraction", "time saturated", "-"),
+    ("settling_time", "settling time", "s"),
+)
+"""The second block of the table: metrics of :mod:`gvc_pin.metrics` shown when present."""
 
 
 def _width(text: str) -> int:
@@ -267,43 +455,59 @@ def _pad(text: str, width: int, right: bool = False) -> str:
     return fill + text if right else text + fill
 
 
+def _cells(vals: list[float | None], fmt: str, lower_is_better: bool = True) -> list[str]:
+    """Cells of one row, ``*`` on the best (smallest) value when the values differ."""
+    finite = [v for v in vals if v is not None and np.isfinite(v)]
+    best = min(finite) if lower_is_better and len(finite) > 1 and len(set(finite)) > 1 else None
+    return ["—  " if v is None else format(v, fmt) + (" *" if v == best else "  ") for v in vals]
+
+
 def format_table(summary: dict) -> str:
-    """The comparison table: one column per controller, ``*`` on the smaller (better) value of
-    each error and energy row, and the ratio CL/GVC when both ran."""
+    """The comparison table: one column per controller, ``*`` on the smallest (best) value of
+    each error, energy and metric row, and the ratio CL/GVC when the paper's two laws both ran."""
     names = list(summary)
-    both = set(names) == set(CONTROLLERS)
+    paired = all(p in summary for p in PAPER_CONTROLLERS)
     rows: list[tuple[str, str, list[str], str]] = []  # (t, quantity, cells, ratio)
     for t in summary[names[0]]["at"]:
         for i, (key, symbol, unit) in enumerate(QUANTITIES):
-            vals = [summary[n]["at"][t][key] for n in names]
-            best = int(np.argmin(vals)) if len(vals) > 1 and len(set(vals)) > 1 else -1
-            cells = [f"{v:.4e}" + (" *" if j == best else "  ") for j, v in enumerate(vals)]
-            ratio = _ratio(summary, t, key) if both else ""
-            rows.append((_time(float(t)) if i == 0 else "", f"{symbol} [{unit}]", cells, ratio))
+            vals = [summary[n]["at"].get(t, {}).get(key) for n in names]
+            ratio = _ratio(summary, t, key) if paired else ""
+            rows.append((_time(float(t)) if i == 0 else "", f"{symbol} [{unit}]", _cells(vals, ".4e"), ratio))
         rows.append(("", "", [], ""))
+    for key, symbol, unit in METRIC_ROWS:
+        vals = [summary[n].get("metrics", {}).get(key) for n in names]
+        if all(v is None for v in vals):
+            continue
+        fmt = ".3f" if key in ("saturated_fraction", "settling_time") else ".4e"
+        rows.append(("", f"{symbol} [{unit}]", _cells(vals, fmt), ""))
+    rows.append(("", "", [], ""))
     nv = len(summary[names[0]]["max_abs_tau"])
     for k in range(nv):
-        cells = [f"{summary[n]['max_abs_tau'][k]:.2f}  " for n in names]
+        cells = [
+            f"{summary[n]['max_abs_tau'][k]:.2f}  " if len(summary[n]["max_abs_tau"]) > k else "—  " for n in names
+        ]
         rows.append(("peak" if k == 0 else "", f"|τ_{k + 1}| [N m]", cells, ""))
     if any("min_yinv_norm" in summary[n] for n in names):
         cells = [f"{summary[n]['min_yinv_norm']:.4f}  " if "min_yinv_norm" in summary[n] else "—  " for n in names]
         rows.append(("min", "‖Υ⁻¹‖₂ [-]", cells, ""))
 
-    header = ("t [s]", "quantity", [LABELS.get(n, n) + "  " for n in names], "CL/GVC" if both else "")
+    header = ("t [s]", "quantity", [summary[n].get("label", n) + "  " for n in names], "CL/GVC" if paired else "")
     w_t, w_q = 5, max(_width(r[1]) for r in [*rows, header])
     w_c = [max(_width(r[2][j]) for r in [*rows, header] if r[2]) for j in range(len(names))]
 
     def line(t: str, q: str, cells: list[str], ratio: str) -> str:
         parts = [_pad(t, w_t, right=True), _pad(q, w_q)]
         parts += [_pad(c, w, right=True) for c, w in zip(cells or [""] * len(names), w_c, strict=True)]
-        if both:
+        if paired:
             parts.append(_pad(ratio, 6, right=True))
         return "  ".join(parts).rstrip()
 
-    lines = [line(*header), line("-" * w_t, "-" * w_q, ["-" * w for w in w_c], "-" * 6 if both else "")]
+    lines = [line(*header), line("-" * w_t, "-" * w_q, ["-" * w for w in w_c], "-" * 6 if paired else "")]
     lines += [line(*r) for r in rows]
+    while lines[-1] == "":
+        lines.pop()
     if len(names) > 1:
-        lines.append("* the smaller (better) value" + ("; CL/GVC > 1: GVC smaller" if both else ""))
+        lines.append("* the smallest (best) value" + ("; CL/GVC > 1: GVC smaller" if paired else ""))
     return "\n".join(lines)
 
 
@@ -312,64 +516,80 @@ def _time(t: float) -> str:
 
 
 def _ratio(summary: dict, t: str, key: str) -> str:
-    cl, gvc = summary["classical"]["at"][t][key], summary["gvc"]["at"][t][key]
-    return f"{cl / gvc:.2f}" if gvc > 0 else "—"
+    cl, gvc = (summary[p]["at"].get(t, {}).get(key) for p in PAPER_CONTROLLERS)
+    return f"{cl / gvc:.2f}" if cl is not None and gvc else "—"
 
 
-class ProgressBar:
-    """A one-line progress bar on an interactive terminal for runs that take more than about a
-    second; nothing at all on a pipe or a file. ``bar(name)`` is the per-controller callback
-    factory :func:`gvc_pin.scenario.run` takes; :meth:`close` erases the line."""
+class Progress:
+    """The run's progress bar (tqdm, only on a terminal): the integration of every controller
+    (in simulated seconds) and then the writing, with the rate and time left from the start.
+    ``bar(name)`` is the per-controller callback factory :func:`gvc_pin.scenario.run` takes."""
 
-    def __init__(
-        self, duration: float, controllers: Sequence[str], stream=None, min_total: float = 1.0, first: float = 0.2
-    ):
-        self.stream = sys.stderr if stream is None else stream
-        self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
+    WRITING = 0.15
+    """Share of the bar given to post-processing and writing the files."""
+
+    def __init__(self, duration: float, controllers: Sequence[str], disable: bool | None = None, stream=None):
         self.duration, self.controllers = duration, list(controllers)
-        self.min_total = min_total
-        self.start = time.perf_counter()
-        self._next = self.start + first  # first look after ``first`` s, then redraw every 0.1 s
-        self.drawn = False
+        total = duration * len(self.controllers)
+        self.writing = self.WRITING * total
+        self.bar = tqdm(
+            total=total + self.writing,
+            disable=disable,
+            file=stream or sys.stderr,
+            unit="s",
+            unit_scale=False,
+            bar_format="{desc:>16} {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
+            leave=False,
+        )
+        self._done = 0.0
 
     def __call__(self, name: str):
         offset = self.controllers.index(name) * self.duration
-        total = self.duration * len(self.controllers)
+        self.bar.set_description_str(name)
+        stride = max(self.duration / 200.0, 1e-12)
+        last = [0.0]
 
         def update(t: float) -> None:
-            now = time.perf_counter()
-            if not self.enabled or now < self._next:
-                return
-            self._next = now + 0.1
-            done = (offset + t) / total
-            elapsed = now - self.start
-            if not self.drawn and (done <= 0 or elapsed / done < self.min_total):
-                return  # the whole run will be quick: no bar
-            filled = int(30 * done)
-            eta = elapsed / done - elapsed if done > 0 else 0.0
-            self.stream.write(
-                f"\r{name:>9} [{'#' * filled}{'.' * (30 - filled)}] {100 * done:3.0f}%  "
-                f"t = {t:5.2f}/{self.duration:g} s  eta {eta:4.1f} s "
-            )
-            self.stream.flush()
-            self.drawn = True
+            if t - last[0] >= stride:
+                last[0] = t
+                self._advance(offset + t)
 
         return update
 
+    def _advance(self, position: float) -> None:
+        if position > self._done:
+            self.bar.update(position - self._done)
+            self._done = position
+
+    def stage(self, what: str, fraction: float) -> None:
+        """Mark the writing stage ``what`` as reached, ``fraction`` of the way through it."""
+        self.bar.set_description_str(what)
+        self._advance(self.duration * len(self.controllers) + fraction * self.writing)
+
     def close(self) -> None:
-        if self.drawn:
-            self.stream.write("\r" + " " * 78 + "\r")
-            self.stream.flush()
-            self.drawn = False
+        self.bar.close()
 
 
-def _describe(robot: Robot, scenario: Scenario, steps: int) -> str:
-    gains = f"K_D = {_fmt(scenario.kd)}, Λ = {_fmt(scenario.lam)}"
-    mode = "torque held over each step" if scenario.sampled else "controller at every RK4 stage"
+def _describe(robot: Robot, scenario: Scenario, steps: int, controllers: Sequence[str]) -> str:
+    gains = f"K_D = {_fmt(scenario.kd) if scenario.kd is not None else 'each law default'}, Λ = {_fmt(scenario.lam)}"
+    every = scenario.control_every()
+    if every == 0:
+        mode = "controller at every RK4 stage"
+    elif scenario.control_rate is None:
+        mode = "torque held over each step"
+    else:
+        mode = f"controller at {scenario.control_rate:g} Hz, torque held"
+    why = ""
+    if scenario.dt < Scenario.dt:
+        why = " (smaller than the paper's 0.005 s: RK4 needs it for these gains on this arm's lightest link)"
+    record = scenario.recording()
+    conditions = scenario.describe_conditions()
     return (
-        f"{robot.name} ({_origin(robot)}): {robot.nv} joints; quintic in t_f = {scenario.t_f:g} s, start offset "
-        f"{_fmt(scenario.offset)} rad; {gains}\nRK4, {steps} steps of {scenario.dt:g} s ({mode}), "
-        f"GVC ordering {scenario.ordering}"
+        f"{robot.name} ({_origin(robot)}): {robot.nv} joints; controllers {', '.join(controllers)}\n"
+        f"quintic in t_f = {scenario.t_f:g} s, start offset {_fmt(scenario.offset)} rad; {gains}\n"
+        f"RK4, {steps} steps of {scenario.dt:g} s{why} ({mode}), GVC ordering {scenario.ordering}"
+        + (f"; recording every {record}th step" if record > 1 else "")
+        + (f"\nconditions: {conditions}" if conditions else "")
     )
 
 
@@ -385,13 +605,84 @@ def _written(paths: list[Path], out: Path, summary: Path) -> str:
     lines = [f"wrote {out}/"]
     for p in paths:
         what = {
-            ".csv": "every quantity at every step",
+            ".csv": f"every recorded quantity of {p.stem}",
             ".json": "configuration and numbers",
-            ".html": "3-D replay of both controllers, opens offline in any browser",
-        }.get(p.suffix, "the paper's " + p.stem.replace("figure", "Figure ") if p.stem.startswith("figure") else "")
-        lines.append(f"  {_pad(p.name, 14)} {what}")
+            ".html": "3-D replay, opens offline in any browser",
+        }.get(p.suffix, "")
+        if p.stem.startswith("figure"):
+            what = "the paper's " + p.stem.replace("figure", "Figure ")
+        elif p.stem == "comparison":
+            what = "‖θ̃‖, ‖θ̃̇‖, K and ‖τ‖ of every controller"
+        size = p.stat().st_size if p.is_file() else 0
+        lines.append(f"  {_pad(p.name, 22)} {what} ({_size(size)})")
     lines.append(f"repeat with: gvc-sim --from {shlex.quote(str(summary))}")
     return "\n".join(lines)
+
+
+def _size(n: int) -> str:
+    for unit in ("B", "kB", "MB", "GB"):
+        if n < 1000 or unit == "GB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1000
+    return f"{n} B"
+
+
+def list_controllers() -> str:
+    """The ``--list-controllers`` table: name, law and source of every registered controller."""
+    rows = describe()
+    width = max(len(r[0]) for r in rows)
+    return "\n".join(f"{name:<{width}}  {law}\n{'':<{width}}  source: {source}" for name, law, source in rows)
+
+
+def estimate_seconds(robot: Robot, scenario: Scenario, controllers: Sequence[str]) -> float:
+    """A quick estimate of the run's integration time: 20 steps of each controller, scaled."""
+    steps = len(time_grid(scenario.duration, scenario.dt, scenario.max_steps)) - 1
+    probe = scenario.with_(duration=min(scenario.duration, 20 * scenario.dt), record_every=1)
+    start = time.perf_counter()
+    run(robot, probe, tuple(controllers), on_divergence="return")
+    return (time.perf_counter() - start) * steps / max(1, round(probe.duration / probe.dt))
+
+
+def prepare(argv: Sequence[str]) -> tuple[argparse.Namespace, Robot, Scenario, tuple[str, ...]]:
+    """Parse a gvc-sim command line into (options, robot, scenario, controllers), as a run of it
+    would use them; ``UsageError``/``RobotError`` (ValueErrors) for bad input."""
+    parser = build_parser()
+    args = parser.parse_args(list(argv))
+    return (args, *_prepare(args, parser, list(argv)))
+
+
+def _prepare(args, parser, argv) -> tuple[Robot, Scenario, tuple[str, ...]]:
+    apply_scenario_file(args, parser, _given(argv))
+    if args.speed != 1.0 and not args.view:
+        raise UsageError("--speed sets the replay speed of --view; add --view or leave --speed out")
+    if args.record_every is not None and args.record_dt is not None:
+        raise UsageError("give --record-every or --record-dt, not both")
+    record = None if args.from_ is None else read_summary(args.from_)
+    if args.robot is None and record is None:
+        raise UsageError(
+            "give a ROBOT (a URDF file, e.g. robots/yasukawa.urdf, or a stock robot name, see "
+            "gvc-sim --list-robots) or --from DIR/summary.json"
+        )
+    if args.robot is not None and not str(args.robot).strip():
+        raise UsageError("the ROBOT argument is empty; give a URDF file or a stock robot name")
+    lock = args.lock if args.lock is not None or record is None else record.lock
+    robot = load_robot(args.robot or record.robot_path(), lock=lock or ())
+    if record is not None:
+        for warning in record.warnings(check_robot=args.robot is None):
+            warn(warning)
+    if record is not None and len(record.scenario.start) != robot.nq:
+        raise UsageError(
+            f"{record.path} is a run of a robot with {len(record.scenario.start)} coordinates and {robot.source} "
+            f"has {robot.nq}; leave out ROBOT to use the run's own robot"
+        )
+    if args.controller is not None:
+        chosen = args.controller
+    else:
+        chosen = PAPER_CONTROLLERS if record is None else record.controllers
+    scenario = configure(args, robot, None if record is None else record.scenario, chosen)
+    scenario.conditions(robot.model)  # every condition checked before the run
+    time_grid(scenario.duration, scenario.dt, scenario.max_steps)
+    return robot, scenario, tuple(chosen)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -401,6 +692,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.list_robots:
         print(list_robots())
         return 0
+    if args.list_controllers:
+        print(list_controllers())
+        return 0
     if args.bench_scaling:
         from .bench import bench_scaling
 
@@ -409,80 +703,105 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     bar = None
     try:
-        apply_scenario_file(args, parser, _given(argv))
-        if args.speed != 1.0 and not args.view:
-            raise UsageError("--speed sets the replay speed of --view; add --view or leave --speed out")
-        record = None if args.from_ is None else read_summary(args.from_)
-        if args.robot is None and record is None:
-            raise UsageError(
-                "give a ROBOT (a URDF file, e.g. robots/yasukawa.urdf, or a stock robot name, see "
-                "gvc-sim --list-robots) or --from DIR/summary.json"
-            )
-        lock = args.lock if args.lock is not None or record is None else record.lock
-        robot = load_robot(args.robot or record.robot_path(), lock=lock or ())
-        if record is not None:
-            for warning in record.warnings(check_robot=args.robot is None):
-                print(f"gvc-sim: warning: {warning}", file=sys.stderr)
-        if record is not None and len(record.scenario.start) != robot.nq:
-            raise UsageError(
-                f"{record.path} is a run of a robot with {len(record.scenario.start)} coordinates and {robot.source} "
-                f"has {robot.nq}; leave out ROBOT to use the run's own robot"
-            )
-        scenario = configure(args, robot, None if record is None else record.scenario)
+        robot, scenario, chosen = _prepare(args, parser, argv)
         if args.bench:
             from .bench import bench, format_bench
 
             print(format_bench(robot, bench(robot, scenario)))
             return 0
-        if args.controller is not None:
-            chosen = CONTROLLERS if args.controller == "both" else (args.controller,)
-        else:
-            chosen = CONTROLLERS if record is None else record.controllers
-        bar = None if args.quiet else ProgressBar(scenario.duration, chosen)
-        with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is reported by SimulationDiverged
+        steps = len(time_grid(scenario.duration, scenario.dt, scenario.max_steps)) - 1
+        if not args.quiet:
+            print(_describe(robot, scenario, steps, chosen), flush=True)
+            if steps * len(chosen) > 50_000:
+                seconds = estimate_seconds(robot, scenario, chosen)
+                if seconds > 120:
+                    print(f"this run will take about {seconds / 60:.0f} min (lengthen --dt or shorten --duration)")
+        bar = Progress(scenario.duration, chosen, disable=True if args.quiet else None)
+        with np.errstate(all="ignore"):  # a blow-up is reported by SimulationDiverged
             results = run(robot, scenario, chosen, progress=bar)
+        summary = summarize(results, scenario)
+        written = write_outputs(args, argv, robot, scenario, results, summary, bar)
     except (ValueError, SimulationDiverged) as exc:  # RobotError and UsageError are ValueErrors
         if bar is not None:
             bar.close()
-        print(f"gvc-sim: error: {exc}", file=sys.stderr)
+        print(f"gvc-sim: error: {as_options(str(exc))}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        if bar is not None:
+            bar.close()
+        print(
+            f"gvc-sim: error: cannot write to {args.out} ({exc.strerror or exc}); choose another --out", file=sys.stderr
+        )
         return 2
     except KeyboardInterrupt:
         if bar is not None:
             bar.close()
         print("gvc-sim: interrupted", file=sys.stderr)
         return 130
-    if bar is not None:
-        bar.close()
-    summary = summarize(results, scenario)
-    try:
-        written = write_results(args.out, robot, scenario, results, summary, command=shlex.join(["gvc-sim", *argv]))
-        if not args.no_plots:
-            from .plots import save_figures  # matplotlib is imported only when figures are made
-
-            written += save_figures(results, args.out, args.format, t_f=scenario.t_f, label=robot.name)
-        if args.html:
-            from .view import write_html
-
-            written.append(write_html(robot, results, args.out / "animation.html"))
-    except OSError as exc:
-        print(
-            f"gvc-sim: error: cannot write to {args.out} ({exc.strerror or exc}); choose another --out", file=sys.stderr
-        )
-        return 2
+    bar.close()
     for warning in robot.warnings:  # after a run that worked: a failure gets its one line alone
-        print(f"gvc-sim: warning: {warning}", file=sys.stderr)
+        warn(warning)
     if not args.quiet:
-        print(_describe(robot, scenario, len(results[chosen[0]].t) - 1))
         print()
         print(format_table(summary))
         print()
-        print(_written(written, args.out, next(p for p in written if p.suffix == ".json")))
+        print(_written(written, args.out, args.out / "summary.json"))
+    if args.show:
+        show(args.out, written)
     if args.view:
         from .view import serve
 
         sys.stdout.flush()
-        serve(robot, results, speed=args.speed, loops=args.view_loops)
+        serve(robot, results, speed=args.speed, loops=args.view_loops, title=scenario.describe_conditions() or None)
     return 0
+
+
+def write_outputs(args, argv, robot, scenario, results, summary, bar) -> list[Path]:
+    """Every file of the run, staged in a temporary directory inside ``--out`` and moved into
+    place only when all were written (:func:`gvc_pin.results.staged`)."""
+    from .results import staged
+
+    with staged(args.out) as tmp:
+        bar.stage("writing CSVs", 0.0)
+        files = write_results(tmp, robot, scenario, results, summary, command=shlex.join(["gvc-sim", *argv]))
+        if not args.no_plots:
+            bar.stage("drawing figures", 0.3)
+            from .plots import save_figures  # matplotlib is imported only when figures are made
+
+            files += save_figures(
+                results,
+                tmp,
+                args.format,
+                t_f=scenario.t_f,
+                label=robot.name,
+                conditions=scenario.describe_conditions() or None,
+            )
+        if args.html:
+            bar.stage("writing 3-D page", 0.8)
+            from .view import write_html
+
+            files.append(
+                write_html(robot, results, tmp / "animation.html", title=scenario.describe_conditions() or None)
+            )
+        bar.stage("done", 1.0)
+    return [args.out / p.name for p in files]
+
+
+def show(out: Path, written: list[Path]) -> None:
+    """Open the figures in a window when there is a display, else say where they are."""
+    import os
+
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY") or sys.platform in ("darwin", "win32")):
+        warn(f"--show: no display here; the figures are in {out}/")
+        return
+    import matplotlib.image as mpimg
+    import matplotlib.pyplot as plt
+
+    for p in written:
+        if p.suffix == ".png":
+            fig = plt.figure(p.stem)
+            fig.figimage(mpimg.imread(p), resize=True)
+    plt.show()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -2,8 +2,9 @@
 
 A results directory written by ``gvc-sim ROBOT --out DIR`` (or :func:`write_results`) holds
 
-* ``classical.csv``, ``gvc.csv``: every recorded quantity at every step
-  (:meth:`SimulationResult.to_csv`, full double precision; read back by :func:`load_results`);
+* ``<controller>.csv`` for each controller of the run: every recorded quantity at every
+  recorded step (:meth:`SimulationResult.to_csv`, full double precision; read back by
+  :func:`load_results`);
 * ``summary.json``: the full configuration (robot file as given, its absolute path and
   SHA-256, the :class:`Scenario` fields, integrator mode, trajectory, package versions, the
   command line) and the comparison numbers. :func:`read_summary` turns it back into a
@@ -12,22 +13,27 @@ A results directory written by ``gvc-sim ROBOT --out DIR`` (or :func:`write_resu
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
+import os
 import platform
-from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+import shutil
+import tempfile
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from .controllers import PAPER_CONTROLLERS, controller_class
 from .robot import Robot
-from .scenario import CONTROLLERS, Scenario
+from .scenario import Scenario
 from .simulate import SimulationResult, read_csv
 
 SUMMARY = "summary.json"
-FORMAT = 1
-"""Version of the summary.json layout."""
+FORMAT = 2
+"""Version of the summary.json layout (2: any controllers, conditions, the files written)."""
 PACKAGES = ("gvc-pin", "pin", "numpy", "scipy", "matplotlib")
 
 
@@ -64,6 +70,8 @@ def configuration(robot: Robot, scenario: Scenario, controllers: tuple[str, ...]
         "lock": list(robot.locked),
         "scenario": scenario.as_dict(),
         "controllers": list(controllers),
+        "conditions": scenario.describe_conditions(),
+        "plant_sha256": sha256(scenario.plant) if scenario.plant else None,
         "trajectory": {
             "kind": "quintic (zero velocity and acceleration at both ends), then hold",
             "start": list(scenario.start),
@@ -75,9 +83,12 @@ def configuration(robot: Robot, scenario: Scenario, controllers: tuple[str, ...]
             "method": "RK4, fixed step, Pinocchio ABA",
             "dt": scenario.dt,
             "duration": scenario.duration,
-            "controller": "held over each step (sampled)"
-            if scenario.sampled
-            else "evaluated at every RK4 stage (continuous)",
+            "controller": "evaluated at every RK4 stage (continuous)"
+            if scenario.control_every() == 0
+            else "held over each step (sampled)"
+            if scenario.control_rate is None
+            else f"at {scenario.control_rate:g} Hz, zero-order hold",
+            "record_every": scenario.recording(),
         },
         "versions": versions(),
     }
@@ -99,9 +110,54 @@ def write_results(
     if command is not None:
         doc["command"] = command
     doc["results"] = dict(summary or {})
+    doc["robot_name"] = robot.name
     path = out / SUMMARY
     path.write_text(json.dumps(doc, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
     return [*written, path]
+
+
+OUTPUT_PATTERNS = ("*.csv", "figure[234].*", "comparison.*", "animation.html", SUMMARY)
+"""Files of a results directory written by an earlier gvc-sim run (whose summary.json did not
+list its files)."""
+
+
+@contextlib.contextmanager
+def staged(out_dir: str | Path) -> Iterator[Path]:
+    """Write a run's files into a temporary directory inside ``out_dir``; when the block ends
+    without an error, move them into ``out_dir`` and remove the files of an earlier run there
+    that this one did not write (those its summary.json lists, or gvc-sim's own names).
+    On any error (divergence, disk full, a figure that cannot be drawn) nothing in ``out_dir``
+    changes."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise OSError(20, "not a directory", str(out))
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=".gvc-sim-", dir=out))
+    try:
+        yield tmp
+        old = _earlier_files(out)
+        new = sorted(p.name for p in tmp.iterdir())
+        if SUMMARY in new:  # the summary lists the run's files, so that the next run can remove them
+            doc = json.loads((tmp / SUMMARY).read_text(encoding="utf-8"))
+            doc["files"] = new
+            (tmp / SUMMARY).write_text(json.dumps(doc, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
+        for name in new:
+            os.replace(tmp / name, out / name)
+        for name in sorted(old - set(new)):
+            (out / name).unlink(missing_ok=True)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _earlier_files(out: Path) -> set[str]:
+    """The files of the run already in ``out``."""
+    try:
+        listed = json.loads((out / SUMMARY).read_text(encoding="utf-8")).get("files")
+        if isinstance(listed, list) and all(isinstance(x, str) and "/" not in x for x in listed):
+            return {*listed, SUMMARY}
+    except (OSError, ValueError, AttributeError, RecursionError):
+        pass
+    return {p.name for pattern in OUTPUT_PATTERNS for p in out.glob(pattern) if p.is_file()}
 
 
 @dataclass(frozen=True)
@@ -161,10 +217,15 @@ def read_summary(path: str | Path) -> RunRecord:
     lock = doc.get("lock") or []
     if not (isinstance(lock, list) and all(isinstance(x, str) for x in lock)):
         raise ValueError(f"{p}: 'lock' must be a list of joint names, got {lock!r}")
-    controllers = tuple(doc.get("controllers") or CONTROLLERS)
-    bad = [c for c in controllers if c not in CONTROLLERS]
-    if bad:
-        raise ValueError(f"{p}: unknown controller(s) {', '.join(map(str, bad))}; known: {', '.join(CONTROLLERS)}")
+    controllers = doc.get("controllers") or list(PAPER_CONTROLLERS)
+    if not (isinstance(controllers, list) and all(isinstance(c, str) for c in controllers)):
+        raise ValueError(f"{p}: 'controllers' must be a list of controller names, got {controllers!r}")
+    for c in controllers:
+        try:
+            controller_class(c)
+        except ValueError as exc:
+            raise ValueError(f"{p}: {exc}") from None
+    controllers = tuple(controllers)
     return RunRecord(
         path=p,
         robot=doc["robot"],
@@ -179,16 +240,18 @@ def read_summary(path: str | Path) -> RunRecord:
 
 
 def load_results(out_dir: str | Path) -> dict[str, SimulationResult]:
-    """The results of a results directory, by controller, read back from its CSVs."""
+    """The results of a results directory, by controller (in the run's order), read back from
+    its CSVs (each names its controller, step and recorded quantities)."""
     out = Path(out_dir)
     summary = out / SUMMARY
-    record = read_summary(summary) if summary.is_file() else None
-    names = record.controllers if record else CONTROLLERS
-    found = {name: read_csv(out / f"{name}.csv", controller=name) for name in names if (out / f"{name}.csv").is_file()}
+    if summary.is_file():
+        names = read_summary(summary).controllers
+        paths = [out / f"{name}.csv" for name in names if (out / f"{name}.csv").is_file()]
+    else:
+        paths = sorted(out.glob("*.csv"))
+    found = {r.controller: r for r in (read_csv(p) for p in paths)}
     if not found:
-        raise ValueError(f"{out}: no classical.csv or gvc.csv; give a directory written by gvc-sim --out")
-    if record is not None:  # the CSVs do not hold the integrator settings; the summary does
-        found = {k: replace(r, dt=record.scenario.dt, sampled=record.scenario.sampled) for k, r in found.items()}
+        raise ValueError(f"{out}: no result CSV; give a directory written by gvc-sim --out")
     return found
 
 
@@ -199,6 +262,7 @@ __all__ = [
     "load_results",
     "read_summary",
     "sha256",
+    "staged",
     "versions",
     "write_results",
 ]

@@ -1,42 +1,90 @@
-"""A tracking experiment: trajectory, start state, gains and integrator settings.
+"""A tracking experiment: trajectory, start state, gains, integrator settings and conditions.
 
-:func:`paper_scenario` is Section 4 of the paper; :func:`run` simulates one scenario with
-one or both controllers.
+:func:`paper_scenario` is Section 4 of the paper; :func:`run` simulates one scenario with any
+number of controllers. Beside the paper's settings a :class:`Scenario` holds the real-world
+conditions of a run: the plant's differences from the controllers' model (payload, model
+error, another URDF, friction), the actuators' torque limits, sensor noise and a control rate.
+Each is off by default, and a scenario with all of them off is the nominal run, bit for bit.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from .controllers import GVC, Classical, SlidingModeController
-from .gvc import Ordering
+from . import plant as plants
+from .controllers import PAPER_CONTROLLERS, Controller, make_controller
+from .gvc import ORDERINGS, Ordering
 from .robot import Robot
-from .simulate import SimulationResult, simulate
+from .simulate import MAX_STEPS, Conditions, SimulationResult, simulate
 from .trajectory import Quintic
 
-CONTROLLERS = ("classical", "gvc")
+RECORD_DT = 0.005
+"""Default spacing of the recorded steps (the paper's step): every round(0.005 / dt)-th step."""
+
+Gain = float | tuple[float, ...]
+
+
+def _number(key: str, v: Any, positive: bool = False, minimum: float | None = None) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise ValueError(f"{key} must be a finite number, got {v!r}")
+    if positive and not v > 0:
+        raise ValueError(f"{key} must be positive, got {v!r}")
+    if minimum is not None and v < minimum:
+        raise ValueError(f"{key} must be >= {minimum:g}, got {v!r}")
+    return float(v)
+
+
+def _numbers(key: str, v: Any, positive: bool = False, minimum: float | None = None) -> Gain:
+    if isinstance(v, list | tuple):
+        if not v:
+            raise ValueError(f"{key} is an empty list; give a number or a list of numbers")
+        return tuple(_number(key, x, positive, minimum) for x in v)
+    return _number(key, v, positive, minimum)
 
 
 @dataclass(frozen=True)
 class Scenario:
     """A quintic from ``start`` to ``goal`` in ``t_f`` s, then hold; the arm starts at rest at
-    ``start + offset``. Gains are scalars or per-joint lists; ``sampled`` holds the torque over
-    each RK4 step instead of evaluating the controller at every stage."""
+    ``start + offset``. Gains are scalars or per-joint lists (``kd = None``: each controller's
+    default); ``sampled`` holds the torque over each RK4 step instead of evaluating the
+    controller at every stage.
+
+    Conditions (all off by default): ``payload`` kg at ``payload_frame`` (default the last
+    frame), ``model_error`` % random perturbation of the plant's inertias (``seed``), ``plant``
+    (another URDF of the same arm as the plant), ``friction`` (viscous, Coulomb) per joint,
+    ``torque_limit`` (N m, per joint, or ``"urdf"`` for the URDF's effort limits), ``noise``
+    (σ_θ, σ_θ̇ on what the controller reads, ``seed``) and ``control_rate`` (Hz, zero-order
+    hold). ``gamma`` is the adaptive laws' Γ. ``record_every`` keeps every k-th RK4 step
+    (default: the step nearest the paper's 5 ms).
+    """
 
     start: tuple[float, ...]
     goal: tuple[float, ...]
     t_f: float = 1.0
     duration: float = 3.0
     dt: float = 0.005
-    kd: float | tuple[float, ...] = 9.0
-    lam: float | tuple[float, ...] = 12.0
-    offset: float | tuple[float, ...] = 0.2
+    kd: Gain | None = None
+    lam: Gain = 12.0
+    offset: Gain = 0.2
     ordering: Ordering = "loduha-ravani"
     sampled: bool = False
+    gamma: Gain | None = None
+    payload: float = 0.0
+    payload_frame: str | None = None
+    model_error: float = 0.0
+    seed: int = 0
+    plant: str | None = None
+    friction: tuple[float, float] = (0.0, 0.0)
+    torque_limit: Gain | str | None = None
+    noise: tuple[float, float] = (0.0, 0.0)
+    control_rate: float | None = None
+    record_every: int | None = None
+    max_steps: int = MAX_STEPS
 
     def with_(self, **changes: Any) -> Scenario:
         """A copy with some fields changed (``None`` values are ignored)."""
@@ -48,29 +96,66 @@ class Scenario:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Scenario:
-        """The scenario of :meth:`as_dict` (lists back to tuples); missing fields take their defaults."""
+        """The scenario of :meth:`as_dict` (lists back to tuples), every field type-checked
+        (booleans are not numbers); missing fields take their defaults."""
+        if not isinstance(d, dict):
+            raise ValueError(f"the scenario must be a table of fields, got {type(d).__name__}")
         names = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - names)
+        unknown = sorted(set(map(str, d)) - names)
         if unknown:
             raise ValueError(f"unknown scenario field(s) {', '.join(unknown)}; known: {', '.join(sorted(names))}")
         missing = sorted({"start", "goal"} - set(d))
         if missing:
             raise ValueError(f"the scenario lacks {', '.join(missing)}")
-        kinds = {"t_f": float, "duration": float, "dt": float, "ordering": str}
-        values = {}
+        values: dict[str, Any] = {}
         for k, v in d.items():
-            if k in ("start", "goal") or (k in ("kd", "lam", "offset") and isinstance(v, list)):
-                v = tuple(float(x) for x in v) if isinstance(v, list) else None
-                if v is None:
-                    raise ValueError(f"{k} must be a list of numbers, got {d[k]!r}")
-            elif k in ("kd", "lam", "offset"):
-                v = float(v)
+            if k in ("start", "goal"):
+                if not isinstance(v, list | tuple) or not v:
+                    raise ValueError(f"{k} must be a list of numbers, got {v!r}")
+                values[k] = tuple(_number(k, x) for x in v)
+            elif k in ("t_f", "duration", "dt"):
+                values[k] = _number(k, v, positive=True)
+            elif k in ("kd", "lam", "gamma", "torque_limit") and v is None and k != "lam":
+                values[k] = None
+            elif k == "torque_limit" and v == "urdf":
+                values[k] = "urdf"
+            elif k in ("kd", "lam", "torque_limit"):
+                values[k] = _numbers(k, v, positive=True)
+            elif k in ("offset",):
+                values[k] = _numbers(k, v)
+            elif k == "gamma":
+                values[k] = _numbers(k, v, minimum=0.0)
+            elif k in ("payload", "model_error"):
+                values[k] = _number(k, v, minimum=0.0)
+            elif k in ("friction", "noise"):
+                pair = _numbers(k, v, minimum=0.0)
+                if not isinstance(pair, tuple) or len(pair) != 2:
+                    raise ValueError(f"{k} must be a list of two numbers >= 0, got {v!r}")
+                values[k] = pair
+            elif k == "control_rate":
+                values[k] = None if v is None else _number(k, v, positive=True)
+            elif k in ("seed", "record_every", "max_steps"):
+                if v is None and k == "record_every":
+                    values[k] = None
+                    continue
+                if isinstance(v, bool) or not isinstance(v, int) or v < (0 if k == "seed" else 1):
+                    raise ValueError(f"{k} must be a whole number{' >= 1' if k != 'seed' else ' >= 0'}, got {v!r}")
+                values[k] = v
+            elif k == "ordering":
+                if v not in ORDERINGS:
+                    raise ValueError(f"ordering must be one of {', '.join(ORDERINGS)}, got {v!r}")
+                values[k] = v
             elif k == "sampled":
                 if not isinstance(v, bool):
                     raise ValueError(f"sampled must be true or false, got {v!r}")
-            else:
-                v = kinds[k](v)
-            values[k] = v
+                values[k] = v
+            elif k in ("payload_frame", "plant"):
+                if v is not None and not isinstance(v, str):
+                    raise ValueError(f"{k} must be a string, got {v!r}")
+                values[k] = v
+        n = len(values["start"])
+        if len(values["goal"]) != n:
+            raise ValueError(f"start has {n} values and goal {len(values['goal'])}; give the same number")
         return cls(**values)
 
     def trajectory(self, model: pin.Model | None = None) -> Quintic:
@@ -82,6 +167,102 @@ class Scenario:
         q_start = np.array(self.start, dtype=float)
         offset = np.broadcast_to(np.asarray(self.offset, dtype=float), (model.nv,))
         return clip_to_limits(model, pin.integrate(model, q_start, offset)), np.zeros(model.nv)
+
+    # --- conditions ---------------------------------------------------------------------
+
+    def make_plant(self, robot: Robot, load=None) -> plants.Plant:
+        """The plant this scenario integrates: the robot's model with the conditions' changes
+        (another URDF first, then model error, payload, friction). ``load`` loads ``plant``
+        (default :func:`gvc_pin.robot.load_robot`)."""
+        p = plants.nominal(robot.model)
+        if self.plant:
+            if load is None:
+                from .robot import load_robot as load
+            other = load(self.plant, lock=robot.locked)
+            p = plants.from_model(robot.model, other.model, self.plant)
+        if self.model_error > 0:
+            p = plants.perturbed(p, self.model_error, self.seed)
+        if self.payload > 0:
+            p = plants.with_payload(p, self.payload, self.payload_frame)
+        if any(self.friction):
+            p = plants.with_friction(p, self.friction[0], self.friction[1])
+        return p
+
+    def torque_limits(self, model: pin.Model) -> np.ndarray | None:
+        """|τ_k| ≤ limit_k: as given, or the URDF's effort limits for ``"urdf"``."""
+        if self.torque_limit is None:
+            return None
+        if self.torque_limit == "urdf":
+            limit = np.array(model.effortLimit, dtype=float)
+            bad = [i for i, x in enumerate(limit) if not (np.isfinite(x) and 0 < x < 1e30)]
+            if bad:
+                from .robot import joint_of_velocity
+
+                names = ", ".join(dict.fromkeys(joint_of_velocity(model, i) for i in bad))
+                raise ValueError(
+                    f"torque_limit = urdf: the URDF gives no effort limit for joint(s) {names}; "
+                    "give the limits as numbers"
+                )
+            return limit
+        limit = np.array(self.torque_limit, dtype=float).ravel()
+        if limit.size == 1:
+            limit = np.full(model.nv, limit[0])
+        if limit.shape != (model.nv,):
+            raise ValueError(
+                f"torque_limit has {limit.size} values for {model.nv} joints; give one value or {model.nv}"
+            )
+        return limit
+
+    def control_every(self) -> int:
+        """RK4 steps per control update: 0 (every stage), 1 (``sampled``), or 1/(rate dt)."""
+        if self.control_rate is None:
+            return 1 if self.sampled else 0
+        steps = 1.0 / (self.control_rate * self.dt)
+        k = round(steps)
+        if k < 1 or abs(steps - k) > 1e-6 * steps:
+            raise ValueError(
+                f"control_rate {self.control_rate:g} Hz: its period {1 / self.control_rate:g} s is not a whole "
+                f"number of RK4 steps of dt = {self.dt:g} s; choose a rate 1/(k dt), "
+                f"e.g. {1 / self.dt / max(k, 1):g} Hz"
+            )
+        return k
+
+    def conditions(self, model: pin.Model) -> Conditions:
+        every = self.control_every()
+        if any(self.noise) and not every:
+            raise ValueError(
+                "noise needs a control rate: a noisy law evaluated at every RK4 stage is meaningless; "
+                "give control_rate (or sampled)"
+            )
+        return Conditions(self.torque_limits(model), self.noise[0], self.noise[1], self.seed, every)
+
+    def recording(self) -> int:
+        """Every how many RK4 steps a row is recorded."""
+        return self.record_every or max(1, round(RECORD_DT / self.dt))
+
+    def describe_conditions(self) -> str:
+        """The conditions in a few words, "" when there are none (for titles and headers)."""
+        parts = []
+        if self.plant:
+            parts.append(f"plant {self.plant}")
+        if self.model_error:
+            parts.append(f"model error ±{self.model_error:g} % (seed {self.seed})")
+        if self.payload:
+            parts.append(f"payload {self.payload:g} kg" + (f" at {self.payload_frame}" if self.payload_frame else ""))
+        if any(self.friction):
+            parts.append(f"friction {self.friction[0]:g} N m s/rad, {self.friction[1]:g} N m")
+        if self.torque_limit is not None:
+            lim = self.torque_limit
+            parts.append("|τ| ≤ URDF effort" if lim == "urdf" else f"|τ| ≤ {_fmt(lim)} N m")
+        if any(self.noise):
+            parts.append(f"noise {self.noise[0]:g} rad, {self.noise[1]:g} rad/s (seed {self.seed})")
+        if self.control_rate:
+            parts.append(f"control at {self.control_rate:g} Hz")
+        return ", ".join(parts)
+
+
+def _fmt(value) -> str:
+    return f"{value:g}" if isinstance(value, int | float) else "(" + ", ".join(f"{x:g}" for x in value) + ")"
 
 
 def _scalar_joints(model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
@@ -140,7 +321,7 @@ def default_goal(model: pin.Model, q_start: np.ndarray) -> np.ndarray:
 
 def paper_scenario() -> Scenario:
     """Section 4: θi = (π/3, π, −π/2) to θf = (−2π/3, 0, π/2) in 1 s, start θi + 0.2 rad,
-    K_D = 9 I, Λ = 12 I, RK4 with h = 0.005 s, 3 s."""
+    K_D = 9 I (the default K_D of the paper's two laws), Λ = 12 I, RK4 with h = 0.005 s, 3 s."""
     return Scenario(start=(np.pi / 3, np.pi, -np.pi / 2), goal=(-2 * np.pi / 3, 0.0, np.pi / 2))
 
 
@@ -148,65 +329,83 @@ STABLE_STEP = 2.0
 """h · rate kept at or below this (RK4's real stability interval ends at 2.785)."""
 
 
-def stable_dt(model: pin.Model, configurations, kd: float | tuple[float, ...], dt: float = Scenario.dt) -> float:
+def stable_dt(
+    model: pin.Model, configurations, controllers: tuple[Controller, ...] | float, dt: float = Scenario.dt
+) -> float:
     """``dt`` (the paper's 0.005 s), divided by the smallest whole number n for which
-    h · max K_D / λ_min(M) ≤ 2 at every given configuration.
+    h · rate ≤ 2 for every controller at every given configuration.
 
-    The sliding variable obeys M ṡ = −(K_D + C) s, whose fastest rate is max K_D / λ_min(M) (for
-    GVC too: its gain F K_D Fᵀ has rates K_D / N_k and every pivot N_k ≥ λ_min(M)); a light wrist
-    without armature makes it too fast for RK4 at 0.005 s (stable only for h · rate < 2.78). The
-    joint damping is left out: the controller cancels it at every RK4 stage. The paper's arm
-    keeps 0.005 s.
+    A controller's rate is :meth:`~gvc_pin.controllers.Controller.fastest_rate` at λ_min(M):
+    the sliding variable obeys M ṡ = −(K_D + C) s, whose fastest rate is max K_D / λ_min(M)
+    (for GVC too: its gain F K_D Fᵀ has rates K_D / N_k and every pivot N_k ≥ λ_min(M)); a light
+    wrist without armature makes it too fast for RK4 at 0.005 s (stable only for h · rate < 2.78).
+    A number instead of controllers is a K_D. The joint damping is left out: the controllers
+    cancel it at every RK4 stage. The paper's arm keeps 0.005 s.
     """
     data = model.createData()
     lam_min = np.inf
     for q in configurations:
         M = pin.crba(model, data, np.asarray(q, dtype=float))
         lam_min = min(lam_min, float(np.linalg.eigvalsh(M)[0]))
-    rate = float(np.max(kd)) / lam_min
+    if isinstance(controllers, tuple):
+        rate = max(c.fastest_rate(lam_min) for c in controllers)
+    else:
+        rate = float(np.max(controllers)) / lam_min
     return dt / max(1, int(np.ceil(dt * rate / STABLE_STEP - 1e-12)))
 
 
-def default_scenario(robot: Robot) -> Scenario:
+def default_scenario(robot: Robot, controllers: tuple[str, ...] = PAPER_CONTROLLERS) -> Scenario:
     """The paper's scenario for the paper's arm; for another arm a quintic from its reference
     configuration (SRDF or neutral) to :func:`default_goal` in 1 s, with the paper's gains,
     duration and +0.2 rad start offset (clipped to the joint limits), and the paper's RK4 step
-    unless :func:`stable_dt` asks for a smaller one."""
+    unless :func:`stable_dt` asks for a smaller one for ``controllers``."""
     if robot.name == "yasukawa" and robot.nv == 3:
         return paper_scenario()
     start = clip_to_limits(robot.model, robot.q_reference)
     goal = default_goal(robot.model, start)
-    dt = stable_dt(robot.model, (start, goal), Scenario.kd)
-    return Scenario(start=tuple(start.tolist()), goal=tuple(goal.tolist()), dt=dt)
+    base = Scenario(start=tuple(start.tolist()), goal=tuple(goal.tolist()))
+    return base.with_(dt=stable_step(robot, base, controllers))
 
 
-def make_controller(name: str, model: pin.Model, scenario: Scenario) -> SlidingModeController:
-    """The ``classical`` or ``gvc`` controller of a scenario."""
+def stable_step(robot: Robot, scenario: Scenario, controllers: tuple[str, ...]) -> float:
+    """The RK4 step :func:`stable_dt` gives for these controllers at the start and the goal."""
+    built = tuple(controllers_of(robot.model, scenario, controllers).values())
+    return stable_dt(robot.model, (scenario.start, scenario.goal), built)
+
+
+def controllers_of(model: pin.Model, scenario: Scenario, names: tuple[str, ...]) -> dict[str, Controller]:
+    """The named controllers of a scenario, on ``model``."""
     trajectory = scenario.trajectory(model)
-    kd, lam = np.asarray(scenario.kd, dtype=float), np.asarray(scenario.lam, dtype=float)
-    if name == "classical":
-        return Classical(model, trajectory, kd, lam)
-    if name == "gvc":
-        return GVC(model, trajectory, kd, lam, scenario.ordering)
-    raise ValueError(f"unknown controller {name!r}; choose one of {', '.join(CONTROLLERS)}")
+    settings = {"kd": scenario.kd, "lam": scenario.lam, "ordering": scenario.ordering, "gamma": scenario.gamma}
+    return {name: make_controller(name, model, trajectory, **settings) for name in names}
 
 
 def run(
-    robot: Robot, scenario: Scenario, controllers: tuple[str, ...] = CONTROLLERS, progress=None
+    robot: Robot,
+    scenario: Scenario,
+    controllers: tuple[str, ...] = PAPER_CONTROLLERS,
+    progress=None,
+    on_divergence: str = "raise",
 ) -> dict[str, SimulationResult]:
-    """Simulate ``scenario`` on ``robot`` with each controller; results by controller name."""
+    """Simulate ``scenario`` on ``robot`` with each controller; results by controller name.
+
+    ``progress(name)`` (optional) returns the per-step callback of controller ``name``."""
     q0, v0 = scenario.initial_state(robot.model)
+    plant = scenario.make_plant(robot)
+    conditions = scenario.conditions(robot.model)
     results = {}
-    for name in controllers:
-        controller = make_controller(name, robot.model, scenario)
+    for name, controller in controllers_of(robot.model, scenario, tuple(controllers)).items():
         results[name] = simulate(
-            robot.model,
+            plant,
             controller,
             q0,
             v0,
             scenario.duration,
             scenario.dt,
-            scenario.sampled,
             progress=None if progress is None else progress(name),
+            conditions=conditions,
+            record_every=scenario.recording(),
+            max_steps=scenario.max_steps,
+            on_divergence=on_divergence,
         )
     return results

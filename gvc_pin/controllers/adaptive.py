@@ -1,0 +1,154 @@
+"""Adaptive sliding mode (Slotine and Li) and its GVC variant, with Pinocchio's regressor.
+
+The dynamics are linear in the inertial parameters π (10 per body: m, m c, I about the joint
+frame, :meth:`pinocchio.Inertia.toDynamicParameters`): rnea(θ, θ̇, θ̈) = Y(θ, θ̇, θ̈) π + armature θ̈,
+Y from :func:`pinocchio.computeJointTorqueRegressor`. By the polarization the sliding-mode
+feedforward is linear in π too:
+
+    M θ̈_r + C(θ, θ̇) θ̇_r + G = [Y(θ, θ̇ + s/2, θ̈_r) − Y₀(θ, s/2, 0)] π,
+
+Y₀ without gravity. The laws (the estimate â is the controller's state, integrated by the
+simulator's RK4 with the plant, starting at the nominal model's parameters):
+
+* ``adaptive``: τ = Y â + K_D s, â̇ = Γ Yᵀ s (Slotine and Li 1987);
+* ``adaptive-gvc``: τ = Y â + L̂ K_D L̂ᵀ s, L̂ the unit lower factor of M̂ = M(θ; â) = L̂ N̂ L̂ᵀ.
+
+After each step the estimate is projected so that every estimated link stays physically
+consistent: its pseudo-inertia J(â_k) (4×4, positive semi-definite for a real body) keeps its
+smallest eigenvalue at or above min(λ_min(J(π_k)), 10⁻⁶ tr J(π_k)) of the nominal link, which
+also keeps M̂ positive definite. The projection clips the eigenvalues (the nearest such matrix
+in the Frobenius norm) and is inactive while the estimate stays admissible.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .base import Controller, Recorded, Reference, RunData, Workspace
+from .registry import register_controller
+from .sliding import factor_gain
+
+DEFAULT_GAMMA = 1.0
+"""Γ (a scalar times the identity) when a run gives none."""
+
+
+def parameters(model: pin.Model) -> np.ndarray:
+    """π: the 10 dynamic parameters of every body, stacked in joint order."""
+    return np.concatenate([model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)])
+
+
+def pseudo_inertia(pi_k: np.ndarray) -> np.ndarray:
+    """The 4×4 pseudo-inertia of one body's parameters (PSD for a physical body)."""
+    return pin.PseudoInertia.FromDynamicParameters(pi_k).toMatrix()
+
+
+class AdaptiveBase(Controller):
+    """Common part: the regressor feedforward Y â and the update â̇ = Γ Yᵀ s."""
+
+    options = ("kd", "lam", "ordering", "gamma")
+
+    def __init__(self, model, trajectory, kd=None, lam=12.0, ordering="loduha-ravani", gamma=None):
+        super().__init__(model, trajectory, kd, lam, ordering)
+        gamma = DEFAULT_GAMMA if gamma is None else gamma
+        g = np.array(gamma, dtype=float)
+        n = 10 * (model.njoints - 1)
+        if g.ndim == 0:
+            g = np.full(n, float(g))
+        if g.shape != (n,) or not np.all(np.isfinite(g)) or np.any(g < 0):
+            raise ValueError(f"gamma must be one number >= 0 or {n} (10 per body), got {gamma!r}")
+        self.Gamma = g
+        self.Gamma.flags.writeable = False
+        self.nominal = parameters(model)
+        self.nominal.flags.writeable = False
+        self.state_size = n
+        nominal_J = [pseudo_inertia(self.nominal[10 * k : 10 * k + 10]) for k in range(model.njoints - 1)]
+        self.floor = np.array([min(np.linalg.eigvalsh(J)[0], 1e-6 * np.trace(J)) for J in nominal_J])
+
+    def params(self) -> dict[str, Any]:
+        return {**super().params(), "gamma": self.Gamma.tolist() if np.ptp(self.Gamma) else float(self.Gamma[0])}
+
+    def initial_state(self) -> np.ndarray:
+        return self.nominal.copy()
+
+    def regressor(self, ws: Workspace, q: np.ndarray, v: np.ndarray, s: np.ndarray, a_r: np.ndarray) -> np.ndarray:
+        """Y with Y π = M θ̈_r + C(θ, θ̇) θ̇_r + G (polarization, two regressor calls)."""
+        half_s = 0.5 * s
+        Y = pin.computeJointTorqueRegressor(self.model, ws.data, q, v + half_s, a_r).copy()
+        Y -= pin.computeJointTorqueRegressor(self.model0, ws.data0, q, half_s, ws.zero)
+        return Y
+
+    def torque_and_rate(
+        self, ws: Workspace, t: float, q: np.ndarray, v: np.ndarray, ref: Reference, x: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        s, a_r = self.sliding(q, v, ref)
+        Y = self.regressor(ws, q, v, s, a_r)
+        tau = Y @ x
+        tau += self.model.armature * a_r  # known actuator inertia: not among the estimated parameters
+        if self.damped:
+            tau += self.damping * v
+        tau += self.feedback(ws, q, s, x)
+        return tau, self.Gamma * (Y.T @ s)
+
+    def feedback(self, ws: Workspace, q: np.ndarray, s: np.ndarray, x: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def project(self, x: np.ndarray) -> np.ndarray:
+        """Clip each body's pseudo-inertia eigenvalues up to the floor (no-op while admissible)."""
+        out = x
+        for k in range(len(self.floor)):
+            J = pseudo_inertia(x[10 * k : 10 * k + 10])
+            w, V = np.linalg.eigh(J)
+            if w[0] < self.floor[k]:
+                if out is x:
+                    out = x.copy()
+                J = (V * np.maximum(w, self.floor[k])) @ V.T
+                out[10 * k : 10 * k + 10] = pin.PseudoInertia.FromMatrix(0.5 * (J + J.T)).toDynamicParameters()
+        return out
+
+    def fastest_rate(self, lam_min_M: float) -> float:
+        return max(float(self.K_D.max()) / lam_min_M, float(self.Lambda.max()))
+
+    def record(self, run: RunData) -> dict[str, Recorded]:
+        """â(t) and ‖π_plant − â‖ (the parameter error against the plant integrated)."""
+        out = {"a_hat": Recorded("a_hat", "mixed", "estimated inertial parameters â (10 per body)", run.x)}
+        if run.plant.njoints == self.model.njoints:
+            err = np.linalg.norm(parameters(run.plant)[None, :] - run.x, axis=1)
+            out["param_error"] = Recorded("param_error", "mixed", "‖π_plant − â‖, the parameter error", err)
+        return out
+
+
+@register_controller("adaptive")
+class Adaptive(AdaptiveBase):
+    """Slotine and Li's adaptive sliding mode: τ = Y(θ, θ̇, θ̇_r, θ̈_r) â + K_D s, â̇ = Γ Yᵀ s."""
+
+    law = "τ = Y(θ, θ̇, θ̇_r, θ̈_r) â + K_D s,  â̇ = Γ Yᵀ s"
+    source = "Slotine and Li, 'On the adaptive control of robot manipulators', IJRR 6(3) 1987"
+    label = "adaptive"
+
+    def feedback(self, ws: Workspace, q: np.ndarray, s: np.ndarray, x: np.ndarray) -> np.ndarray:
+        return self.K_D * s
+
+
+@register_controller("adaptive-gvc")
+class AdaptiveGVC(AdaptiveBase):
+    """The adaptive law with the GVC gain: τ = Y â + L̂ K_D L̂ᵀ s, L̂ from M̂ = M(θ; â)."""
+
+    law = "τ = Y â + L̂ K_D L̂ᵀ s (M̂(â) = L̂ N̂ L̂ᵀ),  â̇ = Γ Yᵀ s"
+    source = "Slotine and Li's adaptation with the GVC gain of the paper's Remark 5"
+    label = "adaptive GVC"
+
+    def workspace(self) -> Workspace:
+        ws = super().workspace()
+        ws.extra["model"] = pin.Model(self.model)
+        ws.extra["data"] = ws.extra["model"].createData()
+        return ws
+
+    def feedback(self, ws: Workspace, q: np.ndarray, s: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """F̂ K_D F̂ᵀ s from the factor of M̂ = M(θ; â) (the estimated model's CRBA)."""
+        model_hat = ws.extra["model"]
+        for k in range(1, model_hat.njoints):
+            model_hat.inertias[k] = pin.Inertia.FromDynamicParameters(x[10 * (k - 1) : 10 * k])
+        return factor_gain(self, ws, q, s, normalized=False, model=model_hat, data=ws.extra["data"])

@@ -20,7 +20,7 @@ from .controllers import PAPER_CONTROLLERS, describe, resolve
 from .gvc import ORDERINGS
 from .metrics import metrics
 from .results import read_summary, write_results
-from .robot import Robot, list_stock_robots, load_robot
+from .robot import Robot, RobotError, list_stock_robots, load_robot
 from .scenario import Scenario, default_scenario, from_coordinates, run, stable_step
 from .simulate import MAX_STEPS, SimulationDiverged, SimulationResult, time_grid
 
@@ -522,13 +522,21 @@ def _ratio(summary: dict, t: str, key: str) -> str:
 
 class Progress:
     """The run's progress bar (tqdm, only on a terminal): the integration of every controller
-    (in simulated seconds) and then the writing, with the rate and time left from the start.
+    (in simulated seconds) and then the writing, with the rate and time left from the start;
+    nothing for a run over within ``delay`` seconds.
     ``bar(name)`` is the per-controller callback factory :func:`gvc_pin.scenario.run` takes."""
 
     WRITING = 0.15
     """Share of the bar given to post-processing and writing the files."""
 
-    def __init__(self, duration: float, controllers: Sequence[str], disable: bool | None = None, stream=None):
+    def __init__(
+        self,
+        duration: float,
+        controllers: Sequence[str],
+        disable: bool | None = None,
+        stream=None,
+        delay: float = 0.5,
+    ):
         self.duration, self.controllers = duration, list(controllers)
         total = duration * len(self.controllers)
         self.writing = self.WRITING * total
@@ -540,12 +548,13 @@ class Progress:
             unit_scale=False,
             bar_format="{desc:>16} {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
             leave=False,
+            delay=delay,
         )
         self._done = 0.0
 
     def __call__(self, name: str):
         offset = self.controllers.index(name) * self.duration
-        self.bar.set_description_str(name)
+        self.bar.set_description_str(name, refresh=False)
         stride = max(self.duration / 200.0, 1e-12)
         last = [0.0]
 
@@ -563,7 +572,7 @@ class Progress:
 
     def stage(self, what: str, fraction: float) -> None:
         """Mark the writing stage ``what`` as reached, ``fraction`` of the way through it."""
-        self.bar.set_description_str(what)
+        self.bar.set_description_str(what, refresh=False)
         self._advance(self.duration * len(self.controllers) + fraction * self.writing)
 
     def close(self) -> None:
@@ -724,7 +733,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, SimulationDiverged) as exc:  # RobotError and UsageError are ValueErrors
         if bar is not None:
             bar.close()
-        print(f"gvc-sim: error: {as_options(str(exc))}", file=sys.stderr)
+        message = str(exc) if isinstance(exc, UsageError | RobotError | SimulationDiverged) else as_options(str(exc))
+        print(f"gvc-sim: error: {message}", file=sys.stderr)
         return 2
     except OSError as exc:
         if bar is not None:
@@ -752,7 +762,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from .view import serve
 
         sys.stdout.flush()
-        serve(robot, results, speed=args.speed, loops=args.view_loops, title=scenario.describe_conditions() or None)
+        serve(robot, results, speed=args.speed, loops=args.view_loops)
     return 0
 
 
@@ -768,21 +778,14 @@ def write_outputs(args, argv, robot, scenario, results, summary, bar) -> list[Pa
             bar.stage("drawing figures", 0.3)
             from .plots import save_figures  # matplotlib is imported only when figures are made
 
-            files += save_figures(
-                results,
-                tmp,
-                args.format,
-                t_f=scenario.t_f,
-                label=robot.name,
-                conditions=scenario.describe_conditions() or None,
-            )
+            conditions = scenario.describe_conditions()
+            label = robot.name + (f"; {conditions}" if conditions else "")
+            files += save_figures(results, tmp, args.format, t_f=scenario.t_f, label=label)
         if args.html:
             bar.stage("writing 3-D page", 0.8)
             from .view import write_html
 
-            files.append(
-                write_html(robot, results, tmp / "animation.html", title=scenario.describe_conditions() or None)
-            )
+            files.append(write_html(robot, results, tmp / "animation.html"))
         bar.stage("done", 1.0)
     return [args.out / p.name for p in files]
 

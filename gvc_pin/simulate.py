@@ -181,7 +181,7 @@ class SimulationResult:
         with path.open("w", newline="") as fh:
             fh.write(CSV_MAGIC + json.dumps(self.metadata(), ensure_ascii=False) + "\n")
             fh.write(",".join(cols) + "\n")
-            np.savetxt(fh, np.column_stack(list(cols.values())), delimiter=",", fmt="%r")
+            np.savetxt(fh, np.column_stack(list(cols.values())), delimiter=",", fmt="%s")  # shortest repr
         return path
 
     def to_pandas(self):

@@ -24,6 +24,7 @@ def paper_out(tmp_path_factory):
 
 def _read(path):
     with open(path, newline="") as fh:
+        assert fh.readline().startswith("# gvc-pin result {")  # the run's metadata, then the header
         rows = list(csv.reader(fh))
     return rows[0], np.array(rows[1:], dtype=float)
 
@@ -39,7 +40,9 @@ def test_csv_layout(paper_out):
     assert header == base
     assert data.shape == (601, len(base)) and data[0, 0] == 0.0 and data[-1, 0] == 3.0
     header, data = _read(paper_out / "gvc.csv")
-    assert header == base + [f"u_{k}" for k in range(1, n + 1)] + [f"N_{k}" for k in range(1, n + 1)] + ["yinv_norm"]
+    per_joint = [f"{name}_{k}" for name in ("u", "N") for k in range(1, n + 1)]
+    energy = [f"quasi_kinetic_energy_{k}" for k in range(1, n + 1)]
+    assert header == base + per_joint + ["yinv_norm", *energy]
     # independent facts in the file: e_norm = ‖q_des − q‖, u_3 = v_3, K = Σ ½ N_k u_k²
     col = {h: data[:, i] for i, h in enumerate(header)}
     q = np.column_stack([col[f"q_{k}"] for k in (1, 2, 3)])
@@ -53,15 +56,17 @@ def test_csv_layout(paper_out):
 def test_csv_values_have_full_precision(paper_out):
     with open(paper_out / "gvc.csv") as fh:
         fh.readline()
+        fh.readline()
         row = fh.readline().split(",")
     assert row[1] == repr(np.pi / 3 + 0.2)
 
 
 def test_summary_json(paper_out):
     doc = json.loads((paper_out / "summary.json").read_text())
-    assert doc["scenario"]["dt"] == 0.005 and doc["scenario"]["kd"] == 9.0
+    assert doc["scenario"]["dt"] == 0.005 and doc["scenario"]["kd"] is None  # each law's default: 9 (eq. 17)
     for name in ("classical", "gvc"):
         res = doc["results"][name]
+        assert res["params"]["kd"] == [9.0] * 3 and res["params"]["lambda"] == [12.0] * 3
         assert set(res["at"]) == {"0.5", "1", "1.5", "2", "3"}
         assert len(res["max_abs_tau"]) == 3
     # the table's numbers recomputed from the CSV's states: ‖θ_d − θ‖, max |τ|, and ‖Υ⁻¹‖₂ = ‖Lᵀ‖₂

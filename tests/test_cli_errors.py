@@ -11,8 +11,9 @@ import pytest
 from _robot_urdfs import two_link, write
 
 from gvc_pin.cli import main
+from gvc_pin.controllers import make_controller
 from gvc_pin.robot import load_robot
-from gvc_pin.scenario import Scenario, make_controller
+from gvc_pin.scenario import Scenario
 from gvc_pin.simulate import SimulationDiverged, simulate
 
 PAPER_ARM = str(Path(__file__).resolve().parents[1] / "robots" / "yasukawa.urdf")
@@ -109,7 +110,7 @@ def test_subprocess_exit_2_one_line_no_traceback(tmp_path, case):
     assert "Traceback" not in proc.stderr
     lines = [line for line in proc.stderr.splitlines() if not line.startswith("gvc-sim: warning:")]
     assert len(lines) == 1 and lines[0].startswith("gvc-sim: error: ")
-    assert proc.stdout == ""
+    assert "wrote" not in proc.stdout and not (tmp_path / "out").exists()  # at most the run's header
 
 
 def test_mass_matrix_losing_positive_definiteness_names_the_joint(tmp_path):
@@ -119,7 +120,7 @@ def test_mass_matrix_losing_positive_definiteness_names_the_joint(tmp_path):
     model.inertias[2] = pin.Inertia.Zero()
     sc = Scenario(start=(0.0, 0.0), goal=(0.5, 0.5), duration=0.1)
     with pytest.raises(SimulationDiverged) as info:
-        simulate(model, make_controller("gvc", model, sc), *sc.initial_state(model), sc.duration, sc.dt)
+        simulate(model, make_controller("gvc", model, sc.trajectory()), *sc.initial_state(model), sc.duration, sc.dt)
     assert info.value.joint == "j2" and info.value.t == 0.0
     assert "not positive definite" in str(info.value)
 

@@ -15,7 +15,8 @@ LAM = np.array([12.0, 10.0, 14.0])
 
 
 def _dense_terms(model, data, controller, t, q, v):
-    _, v_d, a_d, e, ev = controller.tracking_errors(t, q, v)
+    q_d, v_d, a_d = controller.trajectory(t)
+    e, ev = q_d - q, v_d - v
     v_r, a_r, s = reference(e, ev, v_d, a_d, controller.Lambda)
     M, C, G = mass_matrix(model, data, q), coriolis_matrix(model, data, q, v), gravity(model, data, q)
     return M, C, G, v_r, a_r, s
@@ -32,8 +33,11 @@ def test_tracking_errors_follow_the_paper(yasukawa):
     c = Classical(yasukawa.model, traj, KD, LAM)
     q, v = np.array([0.1, 0.2, 0.3]), np.array([1.0, -1.0, 0.5])
     q_d, v_d, a_d = traj(0.25)
-    _, _, _, e, ev = c.tracking_errors(0.25, q, v)
+    e, ev = c.errors(q, v, traj(0.25))
     np.testing.assert_array_equal(e, q_d - q)
+    s_fast, a_r = c.sliding(q, v, traj(0.25))
+    np.testing.assert_allclose(s_fast, (v_d - v) + LAM * (q_d - q))
+    np.testing.assert_allclose(a_r, a_d + LAM * (v_d - v))
     v_r, _, s = reference(e, ev, v_d, a_d, LAM)
     np.testing.assert_allclose(s, (v_d - v) + LAM * (q_d - q))
     np.testing.assert_allclose(v_r - v, s)
@@ -45,7 +49,7 @@ def test_classical_fast_path_equals_equation_8(yasukawa, rng):
     c = Classical(model, paper_scenario().trajectory(), KD, LAM)
     for t, q, v in _states(rng):
         M, C, G, v_r, a_r, s = _dense_terms(model, data, c, t, q, v)
-        np.testing.assert_allclose(c.torque(t, q, v), classical_law(M, C, G, v_r, a_r, s, KD), atol=1e-9)
+        np.testing.assert_allclose(c.evaluate(t, q, v), classical_law(M, C, G, v_r, a_r, s, KD), atol=1e-9)
 
 
 @pytest.mark.parametrize("ordering", ORDERINGS)
@@ -56,7 +60,7 @@ def test_gvc_fast_path_equals_equations_9_10(yasukawa, rng, ordering):
         M, C, G, v_r, a_r, s = _dense_terms(model, data, g, t, q, v)
         fac = factorize(M, mass_matrix_derivative(C), ordering)
         tau, _ = gvc_law(fac, M, C, G, v_r, a_r, s, KD)
-        np.testing.assert_allclose(g.torque(t, q, v), tau, atol=1e-9)
+        np.testing.assert_allclose(g.evaluate(t, q, v), tau, atol=1e-9)
 
 
 @pytest.mark.parametrize("ordering", ORDERINGS)
@@ -71,7 +75,7 @@ def test_remark_5_gvc_is_classical_with_gain_upsilon_inv_t_kd_upsilon_inv(yasuka
         expected = M @ a_r + C @ v_r + G + Yinv.T @ np.diag(KD) @ Yinv @ s
         tau, _ = gvc_law(factorize(M, mass_matrix_derivative(C), ordering), M, C, G, v_r, a_r, s, KD)
         np.testing.assert_allclose(tau, expected, atol=1e-9)
-        np.testing.assert_allclose(g.torque(t, q, v), expected, atol=1e-9)
+        np.testing.assert_allclose(g.evaluate(t, q, v), expected, atol=1e-9)
 
 
 def test_gvc_with_identity_upsilon_is_classical(rng):
@@ -91,7 +95,7 @@ def test_gvc_with_identity_upsilon_is_classical(rng):
 
 def test_gains_are_validated(yasukawa):
     traj = paper_scenario().trajectory()
-    with pytest.raises(ValueError, match="K_D has 2 values for 3 joints"):
+    with pytest.raises(ValueError, match="kd has 2 values for 3 joints"):
         Classical(yasukawa.model, traj, [1.0, 2.0], 12.0)
     with pytest.raises(ValueError, match="positive"):
         Classical(yasukawa.model, traj, 9.0, -1.0)

@@ -4,23 +4,23 @@ import numpy as np
 import pytest
 
 from gvc_pin import simulate
-from gvc_pin.controllers import GVC, Classical, SlidingModeController, classical_law, gvc_law, reference
+from gvc_pin.controllers import GVC, Classical, Controller, classical_law, gvc_law, reference
 from gvc_pin.dynamics import coriolis_matrix, gravity, mass_matrix, mass_matrix_derivative
 from gvc_pin.gvc import ORDERINGS, factorize
 from gvc_pin.scenario import paper_scenario
 
 
-class PlainLaw(SlidingModeController):
+class PlainLaw(Controller):
     """eq. (8) or eqs. (9)-(10) on dense M, C, G and the exact Υ̇, as the paper writes them."""
 
     def __init__(self, model, trajectory, kd, lam, law, ordering="loduha-ravani"):
-        super().__init__(model, trajectory, kd, lam)
-        self.law, self.ordering, self.name = law, ordering, law
+        super().__init__(model, trajectory, kd, lam, ordering)
+        self.law = law
 
-    def torque(self, t, q, v):
-        _, v_d, a_d, e, ev = self.tracking_errors(t, q, v)
-        v_r, a_r, s = reference(e, ev, v_d, a_d, self.Lambda)
-        d = self.data
+    def torque(self, ws, t, q, v, ref):
+        q_d, v_d, a_d = ref
+        v_r, a_r, s = reference(q_d - q, v_d - v, v_d, a_d, self.Lambda)
+        d = ws.data
         M, C, G = mass_matrix(self.model, d, q), coriolis_matrix(self.model, d, q, v), gravity(self.model, d, q)
         if self.law == "classical":
             return classical_law(M, C, G, v_r, a_r, s, self.K_D)

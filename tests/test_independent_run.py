@@ -49,7 +49,7 @@ def _torque(law, t, q, v, M, C, G, traj, kd, lam):
 
 def _independent_run(law, sc):
     traj = sc.trajectory()
-    kd, lam = sc.kd, sc.lam
+    kd, lam = 9.0, sc.lam  # the paper's K_D = 9 I (eq. 17)
     h = sc.dt
     q, v = np.array(sc.start) + sc.offset, np.zeros(3)
 

@@ -19,7 +19,7 @@ import pinocchio as pin
 import pytest
 
 from gvc_pin import Scenario, load_robot, paper_scenario, read_csv, run
-from gvc_pin.cli import ProgressBar, main
+from gvc_pin.cli import Progress, main
 from gvc_pin.results import load_results, read_summary
 
 URDF = Path(__file__).resolve().parents[1] / "robots" / "yasukawa.urdf"
@@ -222,21 +222,26 @@ class FakeTerminal(io.StringIO):
 
 def test_progress_bar_only_on_a_terminal_and_only_for_slow_runs():
     tty = FakeTerminal()
-    bar = ProgressBar(2.0, ["classical", "gvc"], stream=tty, min_total=0.0, first=0.0)
-    bar("gvc")(1.0)  # half of the second of two 2 s runs
-    assert "75%" in tty.getvalue() and tty.getvalue().startswith("\r")
+    bar = Progress(2.0, ["classical", "gvc"], stream=tty, delay=0.0)
+    bar("gvc")(1.0)  # half of the second of two 2 s runs: 3 of the 4 s simulated, then the writing
+    bar.bar.refresh()
+    share = 3.0 / (4.0 * (1 + Progress.WRITING))
+    assert f"{100 * share:3.0f}%" in tty.getvalue()
+    bar.stage("done", 1.0)
+    bar.bar.refresh()
+    assert "100%" in tty.getvalue()  # the writing is on the bar: it ends at 100 %
     bar.close()
-    assert tty.getvalue().endswith("\r")
 
     pipe = io.StringIO()
-    bar = ProgressBar(2.0, ["gvc"], stream=pipe, min_total=0.0, first=0.0)
+    bar = Progress(2.0, ["gvc"], stream=pipe, delay=0.0)
     bar("gvc")(1.0)
     bar.close()
     assert pipe.getvalue() == ""
 
     quick = FakeTerminal()
-    bar = ProgressBar(2.0, ["gvc"], stream=quick, min_total=1e9, first=0.0)  # the run will be quick
+    bar = Progress(2.0, ["gvc"], stream=quick, delay=1e9)  # the run is over before the bar shows
     bar("gvc")(1.0)
+    bar.close()
     assert quick.getvalue() == ""
 
 

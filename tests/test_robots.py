@@ -13,9 +13,10 @@ import pytest
 from _robot_urdfs import INERTIA, joint, link, robot, two_link, write
 
 from gvc_pin.cli import main
+from gvc_pin.controllers import Controller, make_controller
 from gvc_pin.plots import figure2
 from gvc_pin.robot import list_stock_robots, load_robot
-from gvc_pin.scenario import Scenario, default_scenario, make_controller, run
+from gvc_pin.scenario import Scenario, default_scenario, run
 from gvc_pin.simulate import simulate
 
 PAPER_ARM = str(Path(__file__).resolve().parents[1] / "robots" / "yasukawa.urdf")
@@ -24,7 +25,7 @@ PAPER_FILES = {"classical.csv", "gvc.csv", "summary.json"}
 
 def read_columns(path: Path) -> dict[str, np.ndarray]:
     with path.open() as fh:
-        rows = list(csv.reader(fh))
+        rows = [r for r in csv.reader(fh) if not r[0].startswith("#")]  # the first line is the run's metadata
     data = np.array(rows[1:], dtype=float)
     return {name: data[:, i] for i, name in enumerate(rows[0])}
 
@@ -72,7 +73,7 @@ def test_ur5_default_goal_is_half_a_radian_on_every_joint():
     sc = default_scenario(r)
     np.testing.assert_allclose(sc.start, np.zeros(6))
     np.testing.assert_allclose(sc.goal, np.full(6, 0.5))
-    assert (sc.kd, sc.lam, sc.offset, sc.t_f) == (9.0, 12.0, 0.2, 1.0)  # the paper's
+    assert (sc.kd, sc.lam, sc.offset, sc.t_f) == (None, 12.0, 0.2, 1.0)  # the paper's (K_D: each law's, 9)
 
 
 def test_paper_arm_keeps_the_paper_scenario(tmp_path):
@@ -155,26 +156,17 @@ def test_mimic_joint_is_an_independent_joint_with_a_warning(tmp_path):
 # --- damping and armature ---------------------------------------------------------------------
 
 
-class ZeroTorque:
-    """A controller that applies nothing (open-loop plant test)."""
+class ZeroTorque(Controller):
+    """A controller that applies nothing (open-loop plant test), holding the neutral posture as its reference."""
 
     name = "zero"
 
     def __init__(self, model):
-        self.nv, self.q_neutral = model.nv, pin.neutral(model)
+        q_neutral, zero = pin.neutral(model), np.zeros(model.nv)
+        super().__init__(model, lambda t: (q_neutral, zero, zero))
 
-    def trajectory(self, t):
-        return self.q_neutral, np.zeros(self.nv), np.zeros(self.nv)
-
-    def torque(self, t, q, v):
-        return np.zeros(self.nv)
-
-    def tracking_errors(self, t, q, v):
-        z = np.zeros(self.nv)
-        return np.zeros(len(q)), z, z, z, z - v
-
-    def diagnostics(self, q, v):
-        return {}
+    def torque(self, ws, t, q, v, ref):
+        return np.zeros(self.model.nv)
 
 
 def spinner(tmp_path: Path, damping: float | None) -> Path:
@@ -206,8 +198,8 @@ def test_controller_compensates_the_damping_it_shares_with_the_plant(tmp_path):
 
 
 class ConstantTorque(ZeroTorque):
-    def torque(self, t, q, v):
-        return np.full(self.nv, 0.05)
+    def torque(self, ws, t, q, v, ref):
+        return np.full(self.model.nv, 0.05)
 
 
 def test_armature_slows_the_simulated_plant_as_the_reflected_inertia_says(tmp_path):
@@ -232,7 +224,7 @@ def test_armature_is_in_M_and_in_aba(tmp_path):
     # and the controllers, built on the same model, track on the plant with armature
     sc = Scenario(start=(0.0, 0.0), goal=(0.5, 0.5), duration=2.0, dt=0.0025)
     for name in ("classical", "gvc"):
-        c = make_controller(name, model, sc)
+        c = make_controller(name, model, sc.trajectory(), kd=sc.kd, lam=sc.lam)
         res = simulate(model, c, *sc.initial_state(model), sc.duration, sc.dt)
         assert res.e_norm[-1] < 0.01
 

@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 from gvc_pin import run, simulate
-from gvc_pin.controllers import GVC, Classical, SlidingModeController
+from gvc_pin.controllers import GVC, Classical, Controller
 from gvc_pin.dynamics import without_gravity
 from gvc_pin.gvc import ORDERINGS
 from gvc_pin.scenario import paper_scenario
@@ -13,16 +13,18 @@ from gvc_pin.simulate import SimulationDiverged
 
 from paper_arm import unit_factor
 
+PAPER_KD = 9.0  # eq. (17)
+
 
 @pytest.fixture(scope="module")
 def paper_runs(yasukawa):
     return run(yasukawa, paper_scenario())
 
 
-class ZeroTorque(SlidingModeController):
+class ZeroTorque(Controller):
     name = "zero"
 
-    def torque(self, t, q, v):
+    def torque(self, ws, t, q, v, ref):
         return np.zeros(self.model.nv)
 
 
@@ -78,8 +80,8 @@ def test_lyapunov_gvc_equation_15(yasukawa, ordering):
     sc = paper_scenario().with_(dt=0.001, duration=1.5)
     model = yasukawa.model
     q0, v0 = sc.initial_state(model)
-    r = simulate(model, GVC(model, sc.trajectory(), sc.kd, sc.lam, ordering), q0, v0, sc.duration, sc.dt)
-    K = np.diag(np.full(3, sc.kd))
+    r = simulate(model, GVC(model, sc.trajectory(), PAPER_KD, sc.lam, ordering), q0, v0, sc.duration, sc.dt)
+    K = np.diag(np.full(3, PAPER_KD))
 
     def gain(M):
         F = unit_factor(M, ordering)[0]  # M = F N Fᵀ, Υ = F⁻ᵀ, Υ⁻¹ = Fᵀ
@@ -94,7 +96,7 @@ def test_lyapunov_gvc_equation_15(yasukawa, ordering):
         np.testing.assert_allclose(r.N[k], N, rtol=1e-12)
         s_u = F.T @ s[k]
         assert 0.5 * s_u @ (r.N[k] * s_u) == pytest.approx(0.5 * s[k] @ M @ s[k])
-    V = _lyapunov_check(r, model, sc.kd, sc.lam, gain)
+    V = _lyapunov_check(r, model, PAPER_KD, sc.lam, gain)
     assert np.all(np.diff(V) <= 1e-12)
 
 
@@ -103,8 +105,8 @@ def test_lyapunov_classical(yasukawa):
     sc = paper_scenario().with_(dt=0.001, duration=1.5)
     model = yasukawa.model
     q0, v0 = sc.initial_state(model)
-    r = simulate(model, Classical(model, sc.trajectory(), sc.kd, sc.lam), q0, v0, sc.duration, sc.dt)
-    V = _lyapunov_check(r, model, sc.kd, sc.lam, lambda M: np.diag(np.full(3, sc.kd)))
+    r = simulate(model, Classical(model, sc.trajectory(), PAPER_KD, sc.lam), q0, v0, sc.duration, sc.dt)
+    V = _lyapunov_check(r, model, PAPER_KD, sc.lam, lambda M: np.diag(np.full(3, PAPER_KD)))
     assert np.all(np.diff(V) <= 1e-12)
 
 

@@ -169,6 +169,7 @@ class SimulationResult:
             "record_every": self.record_every,
             "status": self.status,
             "message": self.message,
+            "params": dict(self.params),
             "recorded": recorded,
         }
 
@@ -245,6 +246,7 @@ def read_csv(path: str | Path, model: pin.Model | None = None) -> SimulationResu
             kinetic_energy=col["kinetic_energy"],
             recorded=recorded,
             label=str(meta.get("label") or ""),
+            params=dict(meta.get("params") or {}),
             joint_names=tuple(meta.get("joint_names") or ()),
             dt=float(meta.get("dt") or 0.0),
             sampled=bool(meta.get("sampled", False)),

@@ -19,7 +19,10 @@ from typing import Any
 import pinocchio as pin
 
 from ..trajectory import Trajectory
-from . import adaptive, baselines, laws, sliding
+
+# isort: off
+from . import sliding, baselines, adaptive, laws  # registration order: the paper's pair first
+# isort: on
 from .adaptive import Adaptive, AdaptiveGVC
 from .base import Controller, Recorded, Reference, RunData, Workspace, diagonal_gain
 from .baselines import GVCPD, ComputedTorque, PDGravity

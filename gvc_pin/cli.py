@@ -20,8 +20,8 @@ from .controllers import PAPER_CONTROLLERS, describe, resolve
 from .gvc import ORDERINGS
 from .metrics import metrics
 from .results import read_summary, write_results
-from .robot import Robot, RobotError, list_stock_robots, load_robot
-from .scenario import Scenario, default_scenario, from_coordinates, run, stable_step
+from .robot import Robot, RobotError, joint_of_velocity, list_stock_robots, load_robot
+from .scenario import Scenario, default_scenario, from_coordinates, lightest_mode, run, stable_step
 from .simulate import MAX_STEPS, SimulationDiverged, SimulationResult, time_grid
 
 REPORT_TIMES = (0.5, 1.0, 1.5, 2.0, 3.0)
@@ -331,6 +331,7 @@ OPTION_OF = {
     "gamma": "--gamma",
     "noise": "--noise",
     "payload": "--payload",
+    "sampled": "--sampled",
 }
 """Library parameter names and the options that set them (for the CLI's messages)."""
 _PARAMETER = re.compile(r"(?<![\w-])(" + "|".join(OPTION_OF) + r")(?![\w-])")
@@ -690,7 +691,18 @@ def _prepare(args, parser, argv) -> tuple[Robot, Scenario, tuple[str, ...]]:
         chosen = PAPER_CONTROLLERS if record is None else record.controllers
     scenario = configure(args, robot, None if record is None else record.scenario, chosen)
     scenario.conditions(robot.model)  # every condition checked before the run
-    time_grid(scenario.duration, scenario.dt, scenario.max_steps)
+    try:
+        time_grid(scenario.duration, scenario.dt, scenario.max_steps)
+    except ValueError as exc:
+        if args.dt is not None or scenario.dt >= Scenario.dt:
+            raise
+        lam_min, k = lightest_mode(robot.model, (scenario.start, scenario.goal))
+        joint = joint_of_velocity(robot.model, k)
+        raise UsageError(
+            f"{as_options(str(exc))}: the automatic RK4 step {scenario.dt:.3g} s is forced by joint {joint!r} "
+            f"(its link moves only {lam_min:.3g} kg m^2 against K_D); give --dt, lower --kd, give that link "
+            "inertia or armature, or lock it with --lock"
+        ) from None
     return robot, scenario, tuple(chosen)
 
 

@@ -222,8 +222,8 @@ class Scenario:
         if k < 1 or abs(steps - k) > 1e-6 * steps:
             raise ValueError(
                 f"control_rate {self.control_rate:g} Hz: its period {1 / self.control_rate:g} s is not a whole "
-                f"number of RK4 steps of dt = {self.dt:g} s; choose a rate 1/(k dt), "
-                f"e.g. {1 / self.dt / max(k, 1):g} Hz"
+                f"number of RK4 steps of dt = {self.dt:g} s; choose the step rate {1 / self.dt:g} Hz divided by a "
+                f"whole number, e.g. {1 / self.dt / max(k, 1):g} Hz"
             )
         return k
 
@@ -342,16 +342,25 @@ def stable_dt(
     A number instead of controllers is a K_D. The joint damping is left out: the controllers
     cancel it at every RK4 stage. The paper's arm keeps 0.005 s.
     """
-    data = model.createData()
-    lam_min = np.inf
-    for q in configurations:
-        M = pin.crba(model, data, np.asarray(q, dtype=float))
-        lam_min = min(lam_min, float(np.linalg.eigvalsh(M)[0]))
+    lam_min, _ = lightest_mode(model, configurations)
     if isinstance(controllers, tuple):
         rate = max(c.fastest_rate(lam_min) for c in controllers)
     else:
         rate = float(np.max(controllers)) / lam_min
-    return dt / max(1, int(np.ceil(dt * rate / STABLE_STEP - 1e-12)))
+    n = np.ceil(min(dt * rate / STABLE_STEP, 1e300) - 1e-12) if np.isfinite(rate) else 1e300
+    return dt / max(1.0, float(n))
+
+
+def lightest_mode(model: pin.Model, configurations) -> tuple[float, int]:
+    """(λ_min(M), the velocity index that dominates its eigenvector), the smallest over the
+    configurations: the motion with the least inertia, which sets the stable RK4 step."""
+    data = model.createData()
+    best = (np.inf, 0)
+    for q in configurations:
+        w, V = np.linalg.eigh(pin.crba(model, data, np.asarray(q, dtype=float)))
+        if w[0] < best[0]:
+            best = (float(w[0]), int(np.argmax(np.abs(V[:, 0]))))
+    return best
 
 
 def default_scenario(robot: Robot, controllers: tuple[str, ...] = PAPER_CONTROLLERS) -> Scenario:

@@ -22,6 +22,7 @@ from ..trajectory import Trajectory
 
 # isort: off
 from . import sliding, baselines, adaptive, laws  # registration order: the paper's pair first
+
 # isort: on
 from .adaptive import Adaptive, AdaptiveGVC
 from .base import Controller, Recorded, Reference, RunData, Workspace, diagonal_gain

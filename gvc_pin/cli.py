@@ -313,6 +313,11 @@ def _gain_or_word(values, name: str, n: int):
     return values if isinstance(values, str) else _gain(values, name, n)
 
 
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
 def warn(message: str) -> None:
     """A warning on stderr, one line."""
     print(f"gvc-sim: warning: {message}", file=sys.stderr)
@@ -753,6 +758,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             bar.close()
         print(
             f"gvc-sim: error: cannot write to {args.out} ({exc.strerror or exc}); choose another --out", file=sys.stderr
+        )
+        return 2
+    except (RuntimeError, MemoryError, TypeError, AttributeError) as exc:  # e.g. a figure that cannot be drawn
+        if bar is not None:
+            bar.close()
+        what = _first_line(exc)
+        print(
+            f"gvc-sim: error: the run's files were not written ({what}); the earlier ones in {args.out} are unchanged",
+            file=sys.stderr,
         )
         return 2
     except KeyboardInterrupt:

@@ -1,0 +1,184 @@
+"""Nothing lost, bounded work, options that do what they say (issue: reliability)."""
+
+from __future__ import annotations
+
+import errno
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import gvc_pin
+from gvc_pin.cli import main
+from gvc_pin.results import load_results
+from gvc_pin.simulate import SimulationResult
+
+from conftest import YASUKAWA as _YASUKAWA
+
+YASUKAWA = str(_YASUKAWA)
+SHORT = ["--duration", "0.2"]
+
+
+def snapshot(directory: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(directory.iterdir()) if p.is_file()}
+
+
+def error_line(capsys) -> str:
+    err = [ln for ln in capsys.readouterr().err.splitlines() if not ln.startswith("gvc-sim: warning:")]
+    assert len(err) == 1 and err[0].startswith("gvc-sim: error: "), err
+    return err[0]
+
+
+@pytest.fixture
+def earlier_run(tmp_path):
+    out = tmp_path / "out"
+    assert main([YASUKAWA, *SHORT, "--out", str(out), "-q"]) == 0
+    return out
+
+
+def test_a_figure_that_cannot_be_drawn_leaves_the_earlier_run_untouched(earlier_run, monkeypatch, capsys):
+    before = snapshot(earlier_run)
+    import gvc_pin.plots
+
+    def broken(results, out_dir, *args, **kwargs):
+        (Path(out_dir) / "figure2.png").write_bytes(b"half a figure")
+        raise RuntimeError("the renderer ran out of memory")
+
+    monkeypatch.setattr(gvc_pin.plots, "save_figures", broken)
+    assert main([YASUKAWA, *SHORT, "--kd", "5", "--out", str(earlier_run), "-q"]) == 2
+    assert "renderer ran out of memory" in error_line(capsys)
+    assert snapshot(earlier_run) == before
+    assert not any(p.name.startswith(".gvc-sim") for p in earlier_run.iterdir())  # no staging left behind
+
+
+def test_a_full_disk_leaves_the_earlier_run_untouched(earlier_run, monkeypatch, capsys):
+    before = snapshot(earlier_run)
+
+    def full(self, path):
+        Path(path).write_text("t,q_1\n0.0,")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(SimulationResult, "to_csv", full)
+    assert main([YASUKAWA, *SHORT, "--kd", "5", "--out", str(earlier_run), "-q"]) == 2
+    assert "No space left on device" in error_line(capsys)
+    assert snapshot(earlier_run) == before
+
+
+def test_a_diverging_run_leaves_the_earlier_run_untouched(earlier_run, capsys):
+    before = snapshot(earlier_run)
+    assert main([YASUKAWA, "--kd", "1e5", "--dt", "0.005", "--duration", "0.5", "--out", str(earlier_run), "-q"]) == 2
+    assert "diverged" in error_line(capsys)
+    assert snapshot(earlier_run) == before
+
+
+def test_no_files_of_an_earlier_run_stay_beside_a_new_one(earlier_run):
+    assert {"figure2.png", "classical.csv", "gvc.csv"} <= set(snapshot(earlier_run))
+    (earlier_run / "notes.txt").write_text("mine")  # not gvc-sim's: kept
+    assert main([YASUKAWA, *SHORT, "--controller", "gvc", "--no-plots", "--out", str(earlier_run), "-q"]) == 0
+    assert set(snapshot(earlier_run)) == {"gvc.csv", "summary.json", "notes.txt"}
+    assert json.loads((earlier_run / "summary.json").read_text())["files"] == ["gvc.csv", "summary.json"]
+
+
+def test_jain_rodriguez_ordering_reaches_the_files(tmp_path):
+    """The mirror ordering has u_1 = θ̇_1 (N_N = M_NN); the paper's has u_N = θ̇_N."""
+    lr, jr = tmp_path / "lr", tmp_path / "jr"
+    assert main([YASUKAWA, *SHORT, "--controller", "gvc", "--no-plots", "--out", str(lr), "-q"]) == 0
+    argv = [YASUKAWA, *SHORT, "--controller", "gvc", "--ordering", "jain-rodriguez", "--no-plots", "-q"]
+    assert main([*argv, "--out", str(jr)]) == 0
+    a, b = load_results(lr)["gvc"], load_results(jr)["gvc"]
+    np.testing.assert_array_equal(a.u[:, 2], a.v[:, 2])
+    np.testing.assert_array_equal(b.u[:, 0], b.v[:, 0])
+    assert np.abs(a.u[:, 0] - a.v[:, 0]).max() > 1e-6 and np.abs(b.u[:, 2] - b.v[:, 2]).max() > 1e-3
+    assert json.loads((jr / "summary.json").read_text())["scenario"]["ordering"] == "jain-rodriguez"
+
+
+def test_load_results_restores_a_sampled_run_step_and_mode(tmp_path):
+    out = tmp_path / "s"
+    assert main([YASUKAWA, *SHORT, "--sampled", "--dt", "0.01", "--no-plots", "--out", str(out), "-q"]) == 0
+    for r in load_results(out).values():
+        assert r.sampled is True and r.dt == 0.01
+        np.testing.assert_allclose(np.diff(r.t), 0.01)
+
+
+@pytest.mark.parametrize(
+    ("argv", "fragments"),
+    [
+        (["--dt", "0.5", "--duration", "0.2"], ["--dt", "--duration"]),
+        (["--dt", "1e-12"], ["--max-steps", "--dt", "--duration"]),
+        (["--duration", "1e9"], ["--max-steps", "--duration"]),
+        (["--duration", "1", "--max-steps", "100"], ["--max-steps = 100", "200 RK4 steps"]),
+        (["--control-rate", "33"], ["--control-rate 33", "whole number of RK4 steps"]),
+        (["--noise", "0.01,0.1"], ["--noise", "control rate"]),
+        (["--record-every", "2", "--record-dt", "0.01"], ["--record-every", "--record-dt"]),
+        (["--payload", "5@no_such_frame"], ["no_such_frame", "tool"]),
+        (["--torque-limit", "1,2"], ["--torque-limit", "2 values for 3 joints"]),
+        (["--gamma", "-1"], ["--gamma", ">= 0"]),
+        (["--model-error", "150"], ["--model-error", "[0, 100)"]),
+        (["--friction", "1,2,3"], ["--friction", "one or two"]),
+        (["--out", ""], ["--out"]),
+    ],
+)
+def test_bad_run_settings_are_one_line_naming_the_option(argv, fragments, tmp_path, capsys):
+    try:
+        code = main([YASUKAWA, *argv, "--out", str(tmp_path / "o"), "-q"] if "--out" not in argv else [YASUKAWA, *argv])
+    except SystemExit as exc:
+        code = exc.code
+    assert code == 2
+    line = error_line(capsys)
+    for fragment in fragments:
+        assert fragment in line, line
+    assert not (tmp_path / "o").exists()
+
+
+def test_an_automatic_step_shrunk_by_the_gains_names_the_joint(tmp_path, capsys):
+    assert main(["ur5", "--kd", "1e300", "--out", str(tmp_path / "o"), "-q"]) == 2
+    line = error_line(capsys)
+    assert "--max-steps" in line and "forced by joint 'wrist_3_joint'" in line
+
+
+def test_a_step_beyond_the_stability_limit_is_warned_with_the_stable_step(tmp_path, capsys):
+    assert main(["ur5", "--dt", "0.004", "--duration", "0.02", "--no-plots", "--out", str(tmp_path), "-q"]) == 0
+    warnings = [ln for ln in capsys.readouterr().err.splitlines() if "stability limit" in ln]
+    assert len(warnings) == 1 and "stable step 0.0025 s" in warnings[0]
+
+
+def test_library_errors_name_the_parameter(yasukawa):
+    controller = gvc_pin.make_controller("classical", yasukawa.model, gvc_pin.paper_scenario().trajectory())
+    q0 = np.zeros(3)
+    for kwargs, name in (({"dt": -1.0}, "dt"), ({"duration": 0.0}, "duration"), ({"max_steps": 5}, "max_steps")):
+        with pytest.raises(ValueError, match=rf"\b{name}\b"):
+            gvc_pin.simulate(yasukawa.model, controller, q0, **kwargs)
+    with pytest.raises(ValueError, match=r"\bkd\b"):
+        gvc_pin.make_controller("gvc", yasukawa.model, gvc_pin.paper_scenario().trajectory(), kd=[1.0, 2.0])
+
+
+def test_from_repeats_a_noisy_run_byte_for_byte_and_a_seed_changes_it(tmp_path):
+    argv = [YASUKAWA, *SHORT, "--noise", "0.001,0.01", "--control-rate", "200", "--seed", "7", "--no-plots", "-q"]
+    assert main([*argv, "--out", str(tmp_path / "a")]) == 0
+    assert main(["--from", str(tmp_path / "a" / "summary.json"), "--out", str(tmp_path / "b"), "-q"]) == 0
+    assert main([*argv, "--seed", "8", "--out", str(tmp_path / "c")]) == 0
+    for name in ("classical.csv", "gvc.csv"):
+        a, b, c = ((tmp_path / d / name).read_bytes() for d in "abc")
+        assert a == b and a != c
+
+
+def test_a_scenario_file_takes_every_condition(tmp_path):
+    toml = tmp_path / "conditions.toml"
+    toml.write_text(
+        'controller = "classical,adaptive"\nduration = 0.2\npayload = "5@tool"\nmodel-error = 10\nseed = 3\n'
+        "friction = [0.1, 0.2]\ntorque-limit = [300, 300, 300]\nnoise = [0.0001, 0.001]\ncontrol-rate = 200\n"
+        "gamma = 0.5\nrecord-every = 2\n"
+    )
+    assert main([YASUKAWA, "--scenario", str(toml), "--no-plots", "--out", str(tmp_path / "o"), "-q"]) == 0
+    doc = json.loads((tmp_path / "o" / "summary.json").read_text())
+    sc = doc["scenario"]
+    assert (sc["payload"], sc["payload_frame"], sc["model_error"], sc["seed"]) == (5.0, "tool", 10.0, 3)
+    assert sc["friction"] == [0.1, 0.2] and sc["torque_limit"] == [300.0] * 3 and sc["noise"] == [0.0001, 0.001]
+    assert (sc["control_rate"], sc["gamma"], sc["record_every"]) == (200.0, 0.5, 2)
+    assert doc["controllers"] == ["classical", "adaptive"]
+    for word in ("payload 5 kg at tool", "model error ±10 %", "|τ| ≤ (300, 300, 300) N m", "control at 200 Hz"):
+        assert word in doc["conditions"]
+    r = load_results(tmp_path / "o")["classical"]
+    assert np.abs(r.tau).max() <= 300.0 and r.limited
+    np.testing.assert_allclose(np.diff(r.t), 0.01)  # every 2nd step of 0.005 s

@@ -1,68 +1,146 @@
-"""The paper's Figures 2-4 for any run: four panels each, from simulation results only.
+"""The paper's Figures 2-4 and a comparison of any number of controllers, from simulation results only.
 
-Each ``figureN(gvc, classical)`` takes the GVC and the classical :class:`SimulationResult` (either
-may be ``None``) and returns a :class:`matplotlib.figure.Figure` with a 2x2 grid of axes, in the
-order of the paper's captions (a, b, c, d), so it can be restyled in a notebook::
+Each ``figureN(gvc, classical)`` takes the GVC and the classical :class:`SimulationResult`
+(positional, the paper's pair; either may be ``None``) and returns a
+:class:`matplotlib.figure.Figure` with a 2x2 grid of axes, in the order of the paper's captions
+(a, b, c, d), so it can be restyled in a notebook::
 
     fig = plots.figure2(results["gvc"], results["classical"], t_f=1.0)
     fig.axes[3].set_ylim(1e-4, 1)
 
-Figures are made with ``Figure`` objects directly (no pyplot, no display, Agg canvas), so they
-work headless and leave no global state. :func:`save_figures` writes all three.
+:func:`comparison` draws ‖θ̃‖, ‖θ̃̇‖, K and ‖τ‖ of every controller of a run. :func:`figures`
+makes the comparison always and Figures 2-4 when the run has both of the paper's controllers;
+:func:`save_figures` writes them. Figures are made with ``Figure`` objects directly (no pyplot, no
+display, Agg canvas), so they work headless and leave no global state.
 
-Line styles follow the paper: joint k has colour Ck in every panel; the classical controller
-(CL) is dashed, the GVC one solid. The end of the motion t_f is a dotted vertical line.
+What is drawn is the truth of the run, readable at any size:
+
+- Joint k has the same colour in every panel, distinct for any number of joints
+  (:func:`joint_colors`); the classical controller (CL) is dashed, the GVC one solid; a
+  controller's label and colour come from :func:`gvc_pin.controllers.style`.
+- Figures 2(b) and 2(c) share one y-range holding both controllers' errors.
+- Legends sit outside the axes (right of each panel, in columns when long) and never cover data;
+  the constrained layout keeps every label inside the figure.
+- Time series of long runs are drawn from at most :data:`MAX_POINTS` points each, with the peaks
+  kept (:func:`decimate`), phase curves with their shape kept (:func:`decimate_path`).
+- Titles name the run (``label``) and its conditions (``conditions``, by default the results'
+  ``params["conditions"]``); torque panels show the per-joint torque limits
+  (``params["torque_limit"]``) as horizontal lines.
+
 Artists that are not data carry a ``gid``: ``"t_f"`` (the t_f marks), ``"one"`` (the line 1 of
-4(a)), ``"zero"``, ``"legend"`` (legend-only entries) and ``"missing"`` (the note in a panel whose
-controller was not run). On log axes, values <= 0 (K and ‖θ̃̇‖ at rest, t = 0) are NaN, not drawn.
+4(a)), ``"zero"``, ``"limit"`` (torque limits), ``"legend"`` (legend-only entries) and ``"missing"``
+(the note in a panel whose controller was not run). On log axes, values <= 0 (K and ‖θ̃̇‖ at rest,
+t = 0) are NaN, not drawn.
 
 Not imported by ``import gvc_pin`` (matplotlib takes a while to import): ``from gvc_pin import plots``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import math
+import textwrap
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+from matplotlib import colormaps
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.ticker import NullFormatter
 from scipy.integrate import cumulative_trapezoid
 
+from .controllers import PAPER_CONTROLLERS, style
 from .simulate import SimulationResult
 
 FORMATS = ("png", "pdf", "svg")
 FIGSIZE = (12.0, 9.0)
 """Inches; at DPI this is 1440 x 1080 pixels."""
 DPI = 120
-GRID = {"left": 0.065, "right": 0.985, "bottom": 0.06, "top": 0.915, "wspace": 0.2, "hspace": 0.3}
-"""Fixed margins (a layout engine would triple the drawing time; set one to restyle freely)."""
-GVC_STYLE = {"color": "C0", "linestyle": "-", "linewidth": 1.8}
-CL_STYLE = {"color": "C3", "linestyle": "--", "linewidth": 1.8}
+MAX_POINTS = 4000
+"""At most this many points are drawn per curve (:func:`decimate`); shorter series are drawn whole."""
+LEGEND_ROWS = 16
+"""Legend entries per column; longer legends get more columns."""
+TITLE_WIDTH = 110
+"""Characters per line of a figure title; longer titles wrap."""
+GVC_LINE = {"linestyle": "-", "linewidth": 1.8}
+CL_LINE = {"linestyle": "--", "linewidth": 1.8}
 TF_STYLE = {"color": "0.45", "linestyle": ":", "linewidth": 1.2}
+LIMIT_STYLE = {"linestyle": "-.", "linewidth": 0.9, "alpha": 0.8}
 
 
-# --- helpers --------------------------------------------------------------------------------
+# --- data ---------------------------------------------------------------------------------------
 
 
-def _new_figure(title: str) -> tuple[Figure, list[Axes]]:
-    fig = Figure(figsize=FIGSIZE, dpi=DPI)
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(2, 2, gridspec_kw=GRID).ravel().tolist()
-    fig.suptitle(title, fontsize=14, y=0.985)
-    return fig, axes
+def decimate(t: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """Min/max decimation: at most ``max_points`` samples of ``y(t)`` that keep its peaks.
+
+    The steps are cut into equal buckets; of each bucket the first, the last and, for every
+    column of ``y`` (1-D: one series; 2-D: rows = steps, e.g. the two coordinates of a phase
+    curve), the samples of its minimum and maximum are kept, in time order. So the extrema of
+    the result are those of the full series (NaN ignored), and a line through the kept samples
+    covers the same band as one through all of them. A series of at most ``max_points`` samples
+    is returned as it is.
+    """
+    t, y = np.asarray(t), np.asarray(y)
+    n = len(t)
+    if y.shape[0] != n:
+        raise ValueError(f"y has {y.shape[0]} samples for {n} times; give one row per time")
+    if n <= max_points:
+        return t, y
+    cols = y.reshape(n, -1)
+    per_bucket = 2 + 2 * cols.shape[1]
+    if max_points < per_bucket:
+        raise ValueError(f"max_points = {max_points} keeps no bucket of {cols.shape[1]} series; give >= {per_bucket}")
+    size = math.ceil(n / (max_points // per_bucket))
+    buckets = math.ceil(n / size)
+    pad = np.concatenate([cols, np.repeat(cols[-1:], buckets * size - n, axis=0)]).reshape(buckets, size, -1)
+    nan = np.isnan(pad)
+    start = np.arange(buckets)[:, None] * size
+    keep = [start, np.minimum(start + size - 1, n - 1)]
+    keep.append(start + np.argmin(np.where(nan, np.inf, pad), axis=1))
+    keep.append(start + np.argmax(np.where(nan, -np.inf, pad), axis=1))
+    rows = np.unique(np.minimum(np.concatenate([k.ravel() for k in keep]), n - 1))  # padding = last sample
+    return t[rows], y[rows]
 
 
-def _color(k: int) -> str:
-    return f"C{k % 10}"
+def decimate_path(x: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS) -> np.ndarray:
+    """Rows of at most ``max_points`` samples of the plane curve (x, y) that keep its shape: the
+    curve's length (in units of each coordinate's range) is cut into ``max_points // 2`` equal
+    pieces, and the first and last sample of each piece are kept, in order. Unlike time buckets
+    (:func:`decimate`), this keeps a phase curve's loops even when it is traced in a short part
+    of a long run. A curve of at most ``max_points`` samples keeps every row."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    n = len(x)
+    if n <= max_points:
+        return np.arange(n)
+    if max_points < 2:
+        raise ValueError(f"max_points = {max_points} keeps no piece of the curve; give >= 2")
+    span = [np.nanmax(c) - np.nanmin(c) if np.any(np.isfinite(c)) else 0.0 for c in (x, y)]
+    steps = np.hypot(*(np.diff(c) / (r if r > 0 else 1.0) for c, r in zip((x, y), span, strict=True)))
+    s = np.concatenate([[0.0], np.cumsum(np.nan_to_num(steps))])
+    pieces = max_points // 2
+    piece = np.minimum((s / (s[-1] or 1.0) * pieces).astype(int), pieces - 1)
+    first = np.flatnonzero(np.diff(piece, prepend=-1))
+    last = np.flatnonzero(np.diff(piece, append=pieces))
+    return np.union1d(first, last)
 
 
 def _positive(y: np.ndarray) -> np.ndarray:
     """y with the non-positive values as NaN (not drawn on a log axis, same length)."""
     y = np.asarray(y, dtype=float)
     return np.where(y > 0, y, np.nan)
+
+
+def joint_colors(n: int) -> list[str]:
+    """n distinct colours, joint k -> entry k: matplotlib's ten (C0-C9), then the light tints of
+    tab20 (20 in all), beyond that n evenly spaced hues of the turbo colormap."""
+    if n <= 20:
+        tab20 = colormaps["tab20"].colors
+        return [to_hex(c) for c in (*tab20[::2], *tab20[1::2])][:n]
+    return [to_hex(c) for c in colormaps["turbo"](np.linspace(0.03, 0.97, n))]
 
 
 def infer_t_f(result: SimulationResult) -> float | None:
@@ -78,6 +156,44 @@ def _end_of_motion(result: SimulationResult, t_f: float | None) -> float | None:
     """t_f as given (or inferred), or ``None`` when the run ends before it: nothing to mark."""
     t_f = infer_t_f(result) if t_f is None else float(t_f)
     return t_f if t_f is not None and t_f <= result.t[-1] + 1e-12 else None
+
+
+def _params(result: SimulationResult | None) -> dict:
+    return (getattr(result, "params", {}) or {}) if result is not None else {}
+
+
+def torque_limit(results: Sequence[SimulationResult | None], n: int) -> np.ndarray | None:
+    """The per-joint torque limits |τ_k| <= L_k of the first result whose ``params`` have
+    ``torque_limit`` (one value for all joints or one per joint), or ``None``."""
+    for r in results:
+        limit = _params(r).get("torque_limit")
+        if limit is not None:
+            return np.broadcast_to(np.asarray(limit, dtype=float), (n,))
+    return None
+
+
+def _conditions(conditions: str | None, *results: SimulationResult | None) -> str | None:
+    """The conditions as given, or those recorded in the first result's ``params``."""
+    if conditions is not None:
+        return conditions or None
+    return next((_params(r)["conditions"] for r in results if _params(r).get("conditions")), None)
+
+
+# --- drawing helpers ----------------------------------------------------------------------------
+
+
+def _title(what: str, label: str | None, conditions: str | None) -> str:
+    title = what + (f" ({label})" if label else "") + (f" — {conditions}" if conditions else "")
+    return "\n".join(textwrap.wrap(title, TITLE_WIDTH))
+
+
+def _new_figure(title: str) -> tuple[Figure, list[Axes]]:
+    fig = Figure(figsize=FIGSIZE, dpi=DPI, layout="constrained")
+    fig.get_layout_engine().set(w_pad=0.04, h_pad=0.04, wspace=0.02, hspace=0.04)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(2, 2).ravel().tolist()
+    fig.suptitle(title, fontsize=14)
+    return fig, axes
 
 
 def _mark_t_f(ax: Axes, t_f: float | None) -> None:
@@ -101,33 +217,83 @@ def _time_axes(ax: Axes, title: str, ylabel: str, t_f: float | None, log: bool =
 def _missing(ax: Axes, title: str, what: str) -> None:
     """An empty panel with a note saying which run it needs."""
     ax.set_title(title, fontsize=11)
-    ax.text(0.5, 0.5, f"no {what} run\n(run gvc-sim with --controller both)", transform=ax.transAxes)
+    ax.text(0.5, 0.5, f"no {what} run\n(run gvc-sim with the paper's controllers)", transform=ax.transAxes)
     ax.texts[-1].set(ha="center", va="center", color="0.4", gid="missing")
     ax.set_xticks([])
     ax.set_yticks([])
 
 
-def _legend(ax: Axes, n: int = 1) -> None:
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize=8, ncol=max(1, min(4, (n + 3) // 4)), loc="best", framealpha=0.85)
+def _legend(ax: Axes, handles: list | None = None) -> None:
+    """The legend outside the axes, right of it, in columns of at most LEGEND_ROWS entries."""
+    if handles is None:
+        handles = [h for h, label in zip(*ax.get_legend_handles_labels(), strict=True) if label]
+    if handles:
+        ax.legend(
+            handles=handles,
+            fontsize=8,
+            ncol=math.ceil(len(handles) / LEGEND_ROWS),
+            loc="upper left",
+            bbox_to_anchor=(1.01, 1.0),
+            borderaxespad=0.0,
+            columnspacing=1.0,
+            handlelength=2.2,
+        )
+
+
+def _proxy(ax: Axes, label: str, **style) -> Line2D:
+    """A legend-only entry (no data): e.g. which line style is which series."""
+    (proxy,) = ax.plot([], [], color="0.3", label=label, gid="legend", **style)
+    return proxy
+
+
+def _series(ax: Axes, t: np.ndarray, y: np.ndarray, **style) -> Line2D:
+    """One curve y(t), decimated."""
+    (line,) = ax.plot(*decimate(t, y), **style)
+    return line
 
 
 def _joint_series(
     ax: Axes, t: np.ndarray, y: np.ndarray, symbol: str, style: dict | None = None, label: bool = True
-) -> None:
-    """One line per joint k of ``y`` (rows = steps), colour Ck, labelled ``symbol.format(k=k)`` (mathtext)."""
-    for k in range(y.shape[1]):
-        ax.plot(t, y[:, k], color=_color(k), label=f"${symbol.format(k=k + 1)}$" if label else None, **(style or {}))
+) -> list[Line2D]:
+    """One line per joint k of ``y`` (rows = steps), in its joint colour, labelled
+    ``symbol.format(k=k)`` (mathtext)."""
+    colors = joint_colors(y.shape[1])
+    return [
+        _series(
+            ax, t, y[:, k], color=colors[k], label=f"${symbol.format(k=k + 1)}$" if label else None, **(style or {})
+        )
+        for k in range(y.shape[1])
+    ]
+
+
+def _limits(ax: Axes, limit: np.ndarray | None, colors: list[str]) -> list[Line2D]:
+    """±L_k of each joint as horizontal lines in the joint's colour, with one legend entry."""
+    if limit is None:
+        return []
+    for k, value in enumerate(limit):
+        if np.isfinite(value):
+            for sign in (1.0, -1.0):
+                ax.axhline(sign * value, color=colors[k], **LIMIT_STYLE, gid="limit")
+    return [_proxy(ax, r"$\pm$ torque limit", **LIMIT_STYLE)]
+
+
+def _paper_pair(gvc: SimulationResult | None, classical: SimulationResult | None):
+    """(result, label, colour, line style) of the paper's two controllers that were run."""
+    pair = []
+    for index, (r, line) in enumerate(((gvc, GVC_LINE), (classical, CL_LINE))):
+        if r is not None:
+            s = style(r.controller, index)
+            pair.append((r, s.label, s.color, line))
+    return pair
 
 
 def _both(
     ax: Axes, gvc: SimulationResult | None, classical: SimulationResult | None, field: str, symbol: str, log: bool
 ) -> None:
-    """A scalar series of both controllers: GVC solid, CL dashed."""
-    for r, style, name in ((gvc, GVC_STYLE, "GVC"), (classical, CL_STYLE, "CL")):
-        if r is not None:
-            y = getattr(r, field)
-            ax.plot(r.t, _positive(y) if log else y, label=f"{symbol}, {name}", **style)
+    """A scalar series of both controllers: GVC solid, CL dashed, each in its colour."""
+    for r, name, color, line in _paper_pair(gvc, classical):
+        y = getattr(r, field)
+        _series(ax, r.t, _positive(y) if log else y, label=f"{symbol}, {name}", color=color, **line)
     _legend(ax)
 
 
@@ -138,11 +304,7 @@ def _first(*results: SimulationResult | None) -> SimulationResult:
     raise ValueError("give at least one result (gvc or classical)")
 
 
-def _title(number: int, what: str, label: str | None) -> str:
-    return f"Figure {number}: {what}" + (f" ({label})" if label else "")
-
-
-# --- the figures ----------------------------------------------------------------------------
+# --- the paper's figures ------------------------------------------------------------------------
 
 
 def figure2(
@@ -150,15 +312,19 @@ def figure2(
     classical: SimulationResult | None = None,
     t_f: float | None = None,
     label: str | None = None,
+    conditions: str | None = None,
 ) -> Figure:
     """Figure 2: (a) desired trajectories θ_d,k and velocities θ̇_d,k; (b) joint position errors
-    θ̃_k of the GVC controller; (c) the same for the classical (CL) one; (d) ‖θ̃‖ of both, log scale.
+    θ̃_k of the GVC controller; (c) the same for the classical (CL) one, on the y-range of (b);
+    (d) ‖θ̃‖ of both, log scale.
 
-    ``t_f`` (end of the motion) defaults to :func:`infer_t_f`; ``label`` is added to the title.
+    ``t_f`` (end of the motion) defaults to :func:`infer_t_f`; ``label`` and ``conditions`` are
+    added to the title.
     """
     ref = _first(gvc, classical)
     t_f = _end_of_motion(ref, t_f)
-    fig, (a, b, c, d) = _new_figure(_title(2, "trajectories and joint position errors", label))
+    title = _title("Figure 2: trajectories and joint position errors", label, _conditions(conditions, gvc, classical))
+    fig, (a, b, c, d) = _new_figure(title)
     n = ref.v_des.shape[1]
     theta_d, theta_label = ref.q_des, r"\theta_{{d,{k}}}"
     if ref.q_des.shape[1] != n:  # continuous joints (cos, sin): show the joint angle travelled instead
@@ -172,10 +338,12 @@ def figure2(
         r"$\dot\theta_d$ [rad/s]",
         t_f,
     )
-    _joint_series(a, ref.t, theta_d, theta_label)
+    solid = _joint_series(a, ref.t, theta_d, theta_label)
     _joint_series(a, ref.t, ref.v_des, r"\dot\theta_{{d,{k}}}", {"linestyle": "--"})
-    _legend(a, 2 * n)
+    _legend(a, [*solid, _proxy(a, r"$\dot\theta_{d,k}$", linestyle="--")])
 
+    if gvc is not None and classical is not None:
+        b.sharey(c)  # before drawing: the shared autoscale holds both controllers' errors
     for ax, r, name, what in (
         (b, gvc, "(b) joint position errors, GVC", "GVC"),
         (c, classical, "(c) joint position errors, CL", "classical"),
@@ -186,9 +354,7 @@ def figure2(
         _time_axes(ax, name, r"$\tilde\theta_k = \theta_{d,k} - \theta_k$ [rad]", t_f)
         _joint_series(ax, r.t, r.e, r"\tilde\theta_{{{k}}}")
         ax.axhline(0.0, color="0.6", linewidth=0.8, gid="zero")
-        _legend(ax, n)
-    if gvc is not None and classical is not None:
-        b.sharey(c)
+        _legend(ax)
 
     _time_axes(
         d, r"(d) joint position error norms $\|\tilde\theta\|$ (log scale)", r"$\|\tilde\theta\|$ [rad]", t_f, log=True
@@ -202,14 +368,18 @@ def figure3(
     classical: SimulationResult | None = None,
     t_f: float | None = None,
     label: str | None = None,
+    conditions: str | None = None,
 ) -> Figure:
     """Figure 3: (a) ‖θ̃̇‖ of both controllers, log scale; (b) joint torques τ_k, GVC (solid) and
-    CL (dashed, thin); (c) quasi-velocities u_k = (Υ⁻¹ θ̇)_k of the GVC run (eq. 3) with its joint
-    velocities θ̇_k dotted; (d) the elements N_k of N = Υᵀ M Υ (eq. 4)."""
+    CL (dashed, thin), with the torque limits ±L_k when the run has them; (c) quasi-velocities
+    u_k = (Υ⁻¹ θ̇)_k of the GVC run (eq. 3) with its joint velocities θ̇_k dotted; (d) the
+    elements N_k of N = Υᵀ M Υ (eq. 4)."""
     ref = _first(gvc, classical)
     t_f = _end_of_motion(ref, t_f)
-    fig, (a, b, c, d) = _new_figure(_title(3, "velocity errors, torques, quasi-velocities and N", label))
+    what = "Figure 3: velocity errors, torques, quasi-velocities and N"
+    fig, (a, b, c, d) = _new_figure(_title(what, label, _conditions(conditions, gvc, classical)))
     n = ref.tau.shape[1]
+    colors = joint_colors(n)
 
     _time_axes(
         a,
@@ -222,15 +392,21 @@ def figure3(
 
     which = {(True, True): "GVC (solid) and CL (dashed, thin)", (True, False): "GVC", (False, True): "CL"}
     _time_axes(b, f"(b) joint torques, {which[gvc is not None, classical is not None]}", r"$\tau_k$ [N m]", t_f)
+    handles = []
     if gvc is not None:
-        _joint_series(b, gvc.t, gvc.tau, r"\tau_{{{k}}}", {"linewidth": 1.6})
+        handles += _joint_series(b, gvc.t, gvc.tau, r"\tau_{{{k}}}", {"linewidth": 1.6})
     if classical is not None:
-        style = {"linestyle": "--", "linewidth": 0.9} if gvc is not None else {"linestyle": "--"}
-        _joint_series(b, classical.t, classical.tau, r"\tau_{{{k}}}^{{CL}}", style, label=gvc is None)
+        style_cl = {"linestyle": "--", "linewidth": 0.9} if gvc is not None else {"linestyle": "--"}
+        lines = _joint_series(b, classical.t, classical.tau, r"\tau_{{{k}}}^{{CL}}", style_cl, label=gvc is None)
+        if gvc is None:
+            handles += lines
     if gvc is not None and classical is not None:
-        b.plot([], [], color="0.3", linewidth=1.6, label="GVC", gid="legend")
-        b.plot([], [], color="0.3", linestyle="--", linewidth=0.9, label="CL", gid="legend")
-    _legend(b, n + 2)
+        handles += [
+            _proxy(b, _paper_pair(gvc, None)[0][1], linewidth=1.6),
+            _proxy(b, _paper_pair(None, classical)[0][1], linestyle="--", linewidth=0.9),
+        ]
+    handles += _limits(b, torque_limit((gvc, classical), n), colors)
+    _legend(b, handles)
 
     if gvc is None or gvc.u is None:
         _missing(c, "(c) quasi-velocities u, GVC", "GVC")
@@ -242,13 +418,13 @@ def figure3(
         r"$u_k$, $\dot\theta_k$ [rad/s]",
         t_f,
     )
-    _joint_series(c, gvc.t, gvc.u, "u_{{{k}}}", {"linewidth": 1.8})
+    solid = _joint_series(c, gvc.t, gvc.u, "u_{{{k}}}", {"linewidth": 1.8})
     _joint_series(c, gvc.t, gvc.v, r"\dot\theta_{{{k}}}", {"linestyle": ":", "linewidth": 1.4})
-    _legend(c, 2 * n)
+    _legend(c, [*solid, _proxy(c, r"$\dot\theta_k$", linestyle=":", linewidth=1.4)])
 
     _time_axes(d, r"(d) elements $N_k$ of $N = \Upsilon^T M \Upsilon$, GVC", r"$N_k$ [kg m$^2$]", t_f)
     _joint_series(d, gvc.t, gvc.N, "N_{{{k}}}")
-    _legend(d, n)
+    _legend(d)
     return fig
 
 
@@ -257,6 +433,7 @@ def figure4(
     classical: SimulationResult | None = None,
     t_f: float | None = None,
     label: str | None = None,
+    conditions: str | None = None,
 ) -> Figure:
     """Figure 4: (a) ‖Υ⁻¹‖₂ of the GVC run with the line 1 (Remark 3); (b) phase curves per joint,
     CL joint velocity v_k (dashed) and GVC quasi-velocity u_k (solid) against θ̃_k, the state at
@@ -264,13 +441,16 @@ def figure4(
     (d) total kinetic energy of both controllers, log scale."""
     ref = _first(gvc, classical)
     t_f = _end_of_motion(ref, t_f)
-    fig, (a, b, c, d) = _new_figure(_title(4, "transformation norm, phase curves and kinetic energy", label))
+    what = "Figure 4: transformation norm, phase curves and kinetic energy"
+    fig, (a, b, c, d) = _new_figure(_title(what, label, _conditions(conditions, gvc, classical)))
     n = ref.e.shape[1]  # velocity coordinates: nq > nv with continuous joints
+    colors = joint_colors(n)
     has_gvc = gvc is not None and gvc.u is not None
 
     if has_gvc:
         _time_axes(a, r"(a) Euclidean norm $\|\Upsilon^{-1}\|_2$, GVC", r"$\|\Upsilon^{-1}\|_2$ [-]", t_f)
-        a.plot(gvc.t, gvc.yinv_norm, label=r"$\|\Upsilon^{-1}\|_2$", **GVC_STYLE)
+        (_, _, color, line), *_ = _paper_pair(gvc, None)
+        _series(a, gvc.t, gvc.yinv_norm, label=r"$\|\Upsilon^{-1}\|_2$", color=color, **line)
         a.axhline(1.0, color="k", linewidth=1.0, linestyle="-.", label="1", gid="one")
         a.set_ylim(bottom=min(0.9, float(np.nanmin(gvc.yinv_norm)) - 0.05))
         _legend(a)
@@ -281,18 +461,29 @@ def figure4(
     b.set_xlabel(r"joint position error $\tilde\theta_k$ [rad]")
     b.set_ylabel(r"$u_k$, $v_k$ [rad/s]")
     b.grid(True, alpha=0.3)
-    for r, y_name, style, sym in ((gvc, "u", "-", "u"), (classical, "v", "--", "v")):
+    handles = []
+    for r, y_name, line_style, sym in ((gvc, "u", "-", "u"), (classical, "v", "--", "v")):
         y = None if r is None else getattr(r, y_name)
         if y is None:
             continue
         i_f = None if t_f is None else r.index(t_f)
+        lines = []
         for k in range(n):
-            b.plot(r.e[:, k], y[:, k], color=_color(k), linestyle=style, linewidth=1.5, label=f"${sym}_{{{k + 1}}}$")
+            rows = decimate_path(r.e[:, k], y[:, k])
+            lines += b.plot(
+                r.e[rows, k],
+                y[rows, k],
+                color=colors[k],
+                linestyle=line_style,
+                linewidth=1.5,
+                label=f"${sym}_{{{k + 1}}}$",
+            )
             if i_f is not None:
-                b.plot(r.e[i_f, k], y[i_f, k], "o", color=_color(k), markersize=4, gid="t_f")
+                b.plot(r.e[i_f, k], y[i_f, k], "o", color=colors[k], markersize=4, gid="t_f")
+        handles += lines if not handles else [_proxy(b, f"${sym}_k$", linestyle=line_style, linewidth=1.5)]
     if t_f is not None:
-        b.plot([], [], "o", color="0.3", markersize=4, label=r"at $t_f$", gid="legend")
-    _legend(b, 2 * n)
+        handles.append(b.plot([], [], "o", color="0.3", markersize=4, label=r"at $t_f$", gid="legend")[0])
+    _legend(b, handles)
 
     if has_gvc:
         _time_axes(
@@ -302,8 +493,8 @@ def figure4(
             t_f,
         )
         _joint_series(c, gvc.t, gvc.quasi_kinetic_energy, r"\frac{{1}}{{2}}N_{{{k}}}u_{{{k}}}^2")
-        c.plot(gvc.t, gvc.quasi_kinetic_energy.sum(axis=1), color="k", linewidth=2.2, label="$K$", gid="total")
-        _legend(c, n + 1)
+        _series(c, gvc.t, gvc.quasi_kinetic_energy.sum(axis=1), color="k", linewidth=2.2, label="$K$", gid="total")
+        _legend(c)
     else:
         _missing(c, r"(c) kinetic energy $\frac{1}{2}N_k u_k^2$, GVC", "GVC")
 
@@ -312,17 +503,74 @@ def figure4(
     return fig
 
 
+# --- any number of controllers ------------------------------------------------------------------
+
+
+def comparison(
+    results: Mapping[str, SimulationResult],
+    t_f: float | None = None,
+    label: str | None = None,
+    conditions: str | None = None,
+) -> Figure:
+    """Every controller of a run: (a) ‖θ̃‖, (b) ‖θ̃̇‖ and (c) the kinetic energy K (eq. 7), log
+    scales, and (d) the torque norm ‖τ‖, each controller in its colour and label of
+    :func:`gvc_pin.controllers.style`. With torque limits |τ_k| <= L_k, (d) shows ‖L‖, the
+    largest ‖τ‖ they allow."""
+    if not results:
+        raise ValueError("no results to plot; run at least one controller")
+    runs = list(results.values())
+    t_f = _end_of_motion(runs[0], t_f)
+    what = f"Comparison of {len(runs)} controller{'s' if len(runs) > 1 else ''}: errors, kinetic energy and torque"
+    fig, (a, b, c, d) = _new_figure(_title(what, label, _conditions(conditions, *runs)))
+    panels = (
+        (a, "e_norm", r"(a) joint position error norms $\|\tilde\theta\|$ (log scale)", r"$\|\tilde\theta\|$ [rad]"),
+        (
+            b,
+            "ev_norm",
+            r"(b) joint velocity error norms $\|\dot{\tilde\theta}\|$ (log scale)",
+            r"$\|\dot{\tilde\theta}\|$ [rad/s]",
+        ),
+        (c, "kinetic_energy", "(c) kinetic energy of the manipulator (log scale)", "K [J]"),
+    )
+    for ax, _, title, ylabel in panels:
+        _time_axes(ax, title, ylabel, t_f, log=True)
+    _time_axes(d, r"(d) joint torque norm $\|\tau\|$", r"$\|\tau\|$ [N m]", t_f)
+    for index, (name, r) in enumerate(results.items()):
+        s = style(name, index)
+        for ax, field, _, _ in panels:
+            _series(ax, r.t, _positive(getattr(r, field)), color=s.color, linewidth=1.6, label=s.label)
+        _series(d, r.t, np.linalg.norm(r.tau, axis=1), color=s.color, linewidth=1.6, label=s.label)
+    limit = torque_limit(runs, runs[0].tau.shape[1])
+    if limit is not None and np.all(np.isfinite(limit)):
+        d.axhline(
+            float(np.linalg.norm(limit)), color="0.3", **LIMIT_STYLE, gid="limit", label=r"$\|L\|$, torque limits"
+        )
+    for ax in (a, b, c, d):
+        _legend(ax)
+    return fig
+
+
 FIGURES = {"figure2": figure2, "figure3": figure3, "figure4": figure4}
 
 
 def figures(
-    results: Mapping[str, SimulationResult], t_f: float | None = None, label: str | None = None
+    results: Mapping[str, SimulationResult],
+    t_f: float | None = None,
+    label: str | None = None,
+    conditions: str | None = None,
 ) -> dict[str, Figure]:
-    """Figures 2-4 of the results of :func:`gvc_pin.scenario.run` (keys ``gvc``/``classical``)."""
-    gvc, classical = results.get("gvc"), results.get("classical")
-    if gvc is None and classical is None:
-        raise ValueError(f"no gvc or classical result to plot (got {', '.join(results) or 'none'})")
-    return {name: make(gvc, classical, t_f=t_f, label=label) for name, make in FIGURES.items()}
+    """The figures of the results of :func:`gvc_pin.scenario.run`: Figures 2-4 when both of the
+    paper's controllers (:data:`gvc_pin.controllers.PAPER_CONTROLLERS`) were run, and always the
+    :func:`comparison` of every controller."""
+    if not results:
+        raise ValueError("no results to plot; run at least one controller")
+    classical_name, gvc_name = PAPER_CONTROLLERS  # the paper's pair: (classical law eq. 8, GVC law eq. 10)
+    out = {}
+    if classical_name in results and gvc_name in results:
+        pair = (results[gvc_name], results[classical_name])
+        out = {name: make(*pair, t_f=t_f, label=label, conditions=conditions) for name, make in FIGURES.items()}
+    out["comparison"] = comparison(results, t_f=t_f, label=label, conditions=conditions)
+    return out
 
 
 def save_figures(
@@ -332,18 +580,34 @@ def save_figures(
     t_f: float | None = None,
     label: str | None = None,
     dpi: int = DPI,
+    conditions: str | None = None,
 ) -> list[Path]:
-    """Write ``figure2``-``figure4`` as ``out_dir/figureN.<fmt>``; returns the paths."""
+    """Write the :func:`figures` as ``out_dir/<name>.<fmt>`` (``figure2``-``figure4`` when the
+    paper's pair was run, ``comparison`` always); returns the paths."""
     if fmt not in FORMATS:
         raise ValueError(f"unknown figure format {fmt!r}; choose one of {', '.join(FORMATS)}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    for name, fig in figures(results, t_f=t_f, label=label).items():
+    for name, fig in figures(results, t_f=t_f, label=label, conditions=conditions).items():
         path = out / f"{name}.{fmt}"
         fig.savefig(path, dpi=dpi, format=fmt)
         paths.append(path)
     return paths
 
 
-__all__ = ["FORMATS", "figure2", "figure3", "figure4", "figures", "infer_t_f", "save_figures"]
+__all__ = [
+    "FORMATS",
+    "MAX_POINTS",
+    "comparison",
+    "decimate",
+    "decimate_path",
+    "figure2",
+    "figure3",
+    "figure4",
+    "figures",
+    "infer_t_f",
+    "joint_colors",
+    "save_figures",
+    "torque_limit",
+]

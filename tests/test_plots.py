@@ -14,13 +14,16 @@ import pinocchio as pin
 import pytest
 
 from gvc_pin import load_robot, paper_scenario, plots, run
+from gvc_pin.controllers import style
 from gvc_pin.scenario import default_scenario
+from gvc_pin.simulate import SimulationResult
 
 URDF = Path(__file__).resolve().parents[1] / "robots" / "yasukawa.urdf"
-REFERENCE_GIDS = {"t_f", "one", "zero", "legend"}
-LOG_PANELS = {"figure2": {3}, "figure3": {0}, "figure4": {3}}
+REFERENCE_GIDS = {"t_f", "one", "zero", "legend", "limit"}
+LOG_PANELS = {"figure2": {3}, "figure3": {0}, "figure4": {3}, "comparison": {0, 1, 2}}
 THETA_I = np.array([np.pi / 3, np.pi, -np.pi / 2])
 THETA_F = np.array([-2 * np.pi / 3, 0.0, np.pi / 2])
+GVC, CL = style("gvc").label, style("classical").label
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +48,7 @@ def line(ax, label):
 
 
 def test_every_figure_is_four_titled_panels_with_units_legends_and_size(figs):
-    assert set(figs) == {"figure2", "figure3", "figure4"}
+    assert list(figs) == ["figure2", "figure3", "figure4", "comparison"]
     for fig in figs.values():
         assert len(fig.axes) == 4
         width, height = fig.get_size_inches() * fig.dpi
@@ -70,6 +73,7 @@ def test_time_panels_have_one_point_per_step_and_mark_t_f(paper, figs):
         "figure2": [2 * n, n, n, 2],
         "figure3": [2, 2 * n, 2 * n, n],
         "figure4": [1, 2 * n, n + 1, 2],
+        "comparison": [2, 2, 2, 2],
     }
     for name, fig in figs.items():
         for i, ax in enumerate(fig.axes):
@@ -102,13 +106,13 @@ def test_figure2_errors_and_norms_are_theta_d_minus_theta(paper, figs):
         for k in range(3):
             _, e = line(ax, rf"$\tilde\theta_{{{k + 1}}}$")
             np.testing.assert_allclose(e, r.q_des[:, k] - r.q[:, k], rtol=0, atol=1e-15)
-    for label, r in ((r"$\|\tilde\theta\|$, GVC", results["gvc"]), (r"$\|\tilde\theta\|$, CL", results["classical"])):
-        _, norm = line(d, label)
+    for name, r in results.items():
+        _, norm = line(d, rf"$\|\tilde\theta\|$, {style(name).label}")
         np.testing.assert_allclose(norm, np.linalg.norm(r.q_des - r.q, axis=1), rtol=1e-14)
         assert norm[0] == pytest.approx(0.2 * np.sqrt(3))  # start offset Δ = 0.2 rad on every joint
     # Section 4: after about 1 s the GVC error norm is distinctly smaller
-    _, gvc = line(d, r"$\|\tilde\theta\|$, GVC")
-    _, cl = line(d, r"$\|\tilde\theta\|$, CL")
+    _, gvc = line(d, rf"$\|\tilde\theta\|$, {GVC}")
+    _, cl = line(d, rf"$\|\tilde\theta\|$, {CL}")
     assert np.all(gvc[300:] < cl[300:])
 
 
@@ -163,24 +167,29 @@ def test_figure4_norm_phase_curves_and_energies(paper, figs):
         M = pin.crba(robot.model, data, gvc.q[i])
         assert total[i] == pytest.approx(0.5 * gvc.v[i] @ M @ gvc.v[i], rel=1e-10)
 
-    _, k_gvc = line(d, "$K$, GVC")
-    _, k_cl = line(d, "$K$, CL")
+    _, k_gvc = line(d, f"$K$, {GVC}")
+    _, k_cl = line(d, f"$K$, {CL}")
     assert np.isnan(k_gvc[0])  # K(0) = 0 is not drawn on the log axis
     assert np.all(k_gvc[300:] < k_cl[300:])  # Section 4: after t_f GVC reduces K faster
 
 
 def test_one_controller_draws_what_exists_and_notes_the_rest(paper):
     _, results = paper
-    only_gvc = plots.figures({"gvc": results["gvc"]}, t_f=1.0)
-    assert all(len(f.axes) == 4 for f in only_gvc.values())
-    c = only_gvc["figure2"].axes[2]
+    gvc, cl = results["gvc"], results["classical"]
+    only_gvc = [plots.figure2(gvc, None, t_f=1.0), plots.figure3(gvc, None, t_f=1.0), plots.figure4(gvc, None, t_f=1.0)]
+    assert all(len(f.axes) == 4 for f in only_gvc)
+    c = only_gvc[0].axes[2]
     assert data_lines(c) == [] and any(t.get_gid() == "missing" for t in c.texts)
-    assert len(data_lines(only_gvc["figure2"].axes[3])) == 1
-    only_cl = plots.figures({"classical": results["classical"]}, t_f=1.0)
-    fig3 = only_cl["figure3"]
+    assert len(data_lines(only_gvc[0].axes[3])) == 1
+    fig3, fig4 = plots.figure3(None, cl, t_f=1.0), plots.figure4(None, cl, t_f=1.0)
     assert [len(data_lines(ax)) for ax in fig3.axes] == [1, 3, 0, 0]
-    assert [len(data_lines(ax)) for ax in only_cl["figure4"].axes] == [0, 3, 0, 1]
-    with pytest.raises(ValueError, match="no gvc or classical result"):
+    assert [len(data_lines(ax)) for ax in fig4.axes] == [0, 3, 0, 1]
+    # without both of the paper's controllers, figures() draws the comparison only
+    for name in results:
+        figs = plots.figures({name: results[name]}, t_f=1.0)
+        assert list(figs) == ["comparison"]
+        assert [len(data_lines(ax)) for ax in figs["comparison"].axes] == [1, 1, 1, 1]
+    with pytest.raises(ValueError, match="no results to plot"):
         plots.figures({})
 
 
@@ -189,9 +198,9 @@ def test_t_f_is_inferred_from_the_desired_velocity(paper):
 
 
 @pytest.mark.parametrize(("fmt", "magic"), [("png", b"\x89PNG"), ("pdf", b"%PDF"), ("svg", b"<?xml")])
-def test_save_figures_writes_three_files(paper, tmp_path, fmt, magic):
+def test_save_figures_writes_the_papers_figures_and_the_comparison(paper, tmp_path, fmt, magic):
     paths = plots.save_figures(paper[1], tmp_path, fmt, t_f=1.0)
-    assert [p.name for p in paths] == [f"figure{i}.{fmt}" for i in (2, 3, 4)]
+    assert [p.name for p in paths] == [f"{name}.{fmt}" for name in ("figure2", "figure3", "figure4", "comparison")]
     for p in paths:
         head = p.read_bytes()[:24]
         assert head.startswith(magic)
@@ -253,3 +262,248 @@ def test_a_run_shorter_than_the_motion_marks_no_t_f(paper):
             assert not [ln for ln in ax.get_lines() if ln.get_gid() == "t_f"]
             if ax.get_xlabel().startswith("time") and ax.get_lines():
                 assert ax.get_xlim()[1] < 0.5  # the axis is not stretched to t_f = 1 s
+
+
+# --- synthetic results: arrays made here, so every drawn value is known ----------------------
+
+
+def synthetic(controller, n, steps=601, duration=3.0, scale=0.2, params=None, torque=10.0):
+    """A result of n joints: desired motion sin(πt)/(k+1) for 1 s then rest, error scale·e^{-t}·(−1)^k·(k+1)/n,
+    torques [3a, 4a, ...] with a = torque·sin 3t (‖τ‖ = 5|a| for n = 2), GVC-like u, N, ‖Υ⁻¹‖."""
+    t = np.linspace(0.0, duration, steps)
+    k = np.arange(1, n + 1)
+    v_des = np.where(t[:, None] < 1.0, np.cos(np.pi * t)[:, None] * np.pi / k, 0.0)
+    q_des = np.where(t[:, None] < 1.0, np.sin(np.pi * t)[:, None] / k, 0.0)
+    e = scale * np.exp(-t)[:, None] * (-1.0) ** k * k / n
+    v = v_des + np.gradient(-e, t, axis=0)
+    tau = torque * np.sin(3 * t)[:, None] * np.resize([3.0, 4.0], n)
+    N = 1.0 + 0.1 * k + 0.05 * np.cos(t)[:, None]
+    result = SimulationResult(
+        controller=controller,
+        t=t,
+        q=q_des - e,
+        v=v,
+        q_des=q_des,
+        v_des=v_des,
+        tau=tau,
+        e=e,
+        e_norm=np.linalg.norm(e, axis=1),
+        ev_norm=np.linalg.norm(v_des - v, axis=1),
+        kinetic_energy=0.5 * np.sum(N * v**2, axis=1),
+        u=v,
+        N=N,
+        yinv_norm=1.2 + 0.1 * np.sin(t),
+        dt=float(t[1] - t[0]),
+    )
+    if params is not None:  # a field of results after the registry refactor; an attribute before it
+        object.__setattr__(result, "params", params)
+    return result
+
+
+def pair(n, scale_gvc, scale_cl, **kw):
+    return {
+        "classical": synthetic("classical", n, scale=scale_cl, **kw),
+        "gvc": synthetic("gvc", n, scale=scale_gvc, **kw),
+    }
+
+
+def rendered(fig):
+    fig.canvas.draw()  # runs the layout engine and places every text
+    return fig.canvas.get_renderer()
+
+
+def drawn_points(fig):
+    """Display coordinates of every data point drawn in the figure."""
+    points = [ln.get_transform().transform(ln.get_xydata()) for ax in fig.axes for ln in data_lines(ax)]
+    points = np.concatenate([p for p in points if len(p)])
+    return points[np.all(np.isfinite(points), axis=1)]
+
+
+def inside(box, points):
+    return (box.x0 < points[:, 0]) & (points[:, 0] < box.x1) & (box.y0 < points[:, 1]) & (points[:, 1] < box.y1)
+
+
+# --- decimation ---------------------------------------------------------------------------------
+
+
+def test_decimate_keeps_the_peaks_in_time_order_within_the_bound():
+    rng = np.random.default_rng(7)
+    t = np.linspace(0.0, 30.0, 147_001)
+    y = np.cumsum(rng.normal(size=t.size)) + 50.0 * (np.arange(t.size) == 123_457)  # a one-sample spike
+    y[1000:1010] = np.nan
+    td, yd = plots.decimate(t, y, 4000)
+    assert 1000 < len(td) <= 4000
+    assert np.all(np.diff(td) > 0)  # time order, no duplicates
+    assert td[0] == t[0] and td[-1] == t[-1] and yd[0] == y[0] and yd[-1] == y[-1]
+    assert np.nanmax(yd) == np.nanmax(y) and np.nanmin(yd) == np.nanmin(y)
+    assert t[123_457] in td
+    rows = np.searchsorted(t, td)  # every kept sample is one of the series, unchanged
+    np.testing.assert_array_equal(t[rows], td)
+    np.testing.assert_array_equal(y[rows], yd)
+
+
+def test_decimate_leaves_a_short_series_alone_and_bounds_several_columns():
+    t = np.linspace(0, 1, 601)
+    y = np.sin(7 * t)
+    td, yd = plots.decimate(t, y, 4000)
+    np.testing.assert_array_equal(td, t)
+    np.testing.assert_array_equal(yd, y)
+    t = np.linspace(0, 1, 50_000)
+    xy = np.column_stack([np.sin(40 * t), np.cos(31 * t) + (t == t[777])])
+    td, xyd = plots.decimate(t, xy, 600)
+    assert len(td) <= 600 and xyd.shape == (len(td), 2)
+    np.testing.assert_array_equal(xyd.max(axis=0), xy.max(axis=0))
+    np.testing.assert_array_equal(xyd.min(axis=0), xy.min(axis=0))
+    with pytest.raises(ValueError, match="max_points"):
+        plots.decimate(t, xy, 5)
+
+
+def test_decimate_path_keeps_a_short_loop_of_a_long_run():
+    n = 200_000  # one circle in the first 2000 steps, then rest at its start
+    phi = np.minimum(np.arange(n) / 2000, 1.0) * 2 * np.pi
+    x, y = np.cos(phi), np.sin(phi)
+    rows = plots.decimate_path(x, y, 4000)
+    assert len(rows) <= 4000 and rows[0] == 0 and rows[-1] == n - 1 and np.all(np.diff(rows) > 0)
+    length = np.sum(np.hypot(np.diff(x[rows]), np.diff(y[rows])))
+    assert length == pytest.approx(2 * np.pi, rel=1e-5)  # the polyline of kept points is the circle
+    _, xy = plots.decimate(np.arange(n), np.column_stack([x, y]), 4000)  # time buckets lose it
+    assert np.sum(np.hypot(*np.diff(xy, axis=0).T)) < 0.99 * 2 * np.pi
+    np.testing.assert_array_equal(plots.decimate_path(x[:100], y[:100]), np.arange(100))
+
+
+def test_a_long_run_is_drawn_from_a_few_thousand_points_with_its_peaks():
+    results = pair(3, 0.3, 0.2, steps=147_001, duration=30.0)
+    for r in results.values():  # a one-step spike in the torque and the error of joint 2
+        r.tau[99_999, 1] = 1e3
+        r.e[88_888, 1] = 0.9
+    figs = plots.figures(results, t_f=1.0)
+    for name, fig in figs.items():
+        for ax in fig.axes:
+            for ln in data_lines(ax):
+                assert len(ln.get_xdata()) <= plots.MAX_POINTS, (name, ax.get_title())
+    _, tau, _, _ = figs["figure3"].axes
+    assert max(np.max(ln.get_ydata()) for ln in data_lines(tau)) == 1e3
+    for ax in figs["figure2"].axes[1:3]:
+        assert max(np.max(ln.get_ydata()) for ln in data_lines(ax)) == 0.9
+    (norm,) = [ln for ln in data_lines(figs["comparison"].axes[3]) if ln.get_label() == GVC]
+    assert np.max(norm.get_ydata()) == np.sqrt(1e6 + np.sum(results["gvc"].tau[99_999, [0, 2]] ** 2))
+
+
+# --- figures that tell the truth ----------------------------------------------------------------
+
+
+@pytest.mark.parametrize(("scale_gvc", "scale_cl"), [(0.5, 0.1), (0.1, 0.5)])
+def test_figure2_b_and_c_share_a_range_that_holds_both_controllers(scale_gvc, scale_cl):
+    results = pair(4, scale_gvc, scale_cl)
+    fig = plots.figures(results)["figure2"]
+    rendered(fig)
+    low = min(r.e.min() for r in results.values())
+    high = max(r.e.max() for r in results.values())
+    for ax in fig.axes[1:3]:
+        y0, y1 = ax.get_ylim()
+        assert y0 <= low and high <= y1
+        assert y1 - y0 < 1.3 * (high - low)  # not stretched beyond the usual margins
+    assert fig.axes[1].get_ylim() == fig.axes[2].get_ylim()
+
+
+def test_figure2_range_holds_the_gvc_errors_of_a_stock_arm():
+    robot = load_robot("ur5")  # its GVC errors reach further than the classical ones
+    results = run(robot, default_scenario(robot).with_(duration=0.5))
+    assert results["gvc"].e.min() < results["classical"].e.min()
+    fig = plots.figures(results)["figure2"]
+    rendered(fig)
+    for ax in fig.axes[1:3]:
+        y0, y1 = ax.get_ylim()
+        assert y0 <= min(r.e.min() for r in results.values()) and max(r.e.max() for r in results.values()) <= y1
+
+
+def many_joint_figures(n=14):
+    conditions = "payload 5 kg at tool, |τ| ≤ 300 N m, noise 1e-3/1e-2, " + "a long note " * 6
+    # errors of a few mrad and torques of kN have long tick labels (they pushed the 2(c) label out)
+    results = pair(n, 3e-3, 2e-3, params={"torque_limit": [3000.0] * n}, torque=300.0)
+    return plots.figures(results, label="a robot with a long name", conditions=conditions)
+
+
+@pytest.fixture(scope="module")
+def many():
+    return {"paper": None, "14 joints": many_joint_figures()}
+
+
+@pytest.mark.parametrize("which", ["paper", "14 joints"])
+def test_legends_cover_no_data_and_every_text_is_inside_the_figure(figs, many, which):
+    for name, fig in (figs if which == "paper" else many[which]).items():
+        renderer = rendered(fig)
+        points = drawn_points(fig)
+        frame = fig.bbox
+        for ax in fig.axes:
+            legend = ax.get_legend()
+            box = legend.get_window_extent(renderer)
+            assert not inside(box, points).any(), (name, ax.get_title())
+            for other in fig.axes:
+                assert not box.overlaps(other.bbox), (name, ax.get_title(), other.get_title())
+        tight = fig.get_tightbbox(renderer).transformed(fig.dpi_scale_trans)  # every drawn artist, in pixels
+        assert frame.x0 <= tight.x0 and tight.x1 <= frame.x1 and frame.y0 <= tight.y0 and tight.y1 <= frame.y1, name
+        boxes = [ax.get_tightbbox(renderer) for ax in fig.axes]  # panels with labels and legends apart
+        for i, first in enumerate(boxes):
+            for second in boxes[i + 1 :]:
+                assert not first.overlaps(second), name
+
+
+def test_fourteen_joints_have_fourteen_colours_kept_in_every_panel(many):
+    fig2, fig3 = many["14 joints"]["figure2"], many["14 joints"]["figure3"]
+    colours = [ln.get_color() for ln in data_lines(fig2.axes[1])]
+    assert len(colours) == 14 and len(set(colours)) == 14
+    assert [ln.get_color() for ln in data_lines(fig3.axes[3])] == colours  # N_k in the colour of θ̃_k
+    for n in (3, 10, 20, 39):
+        assert len(set(plots.joint_colors(n))) == n
+
+
+def test_titles_name_the_conditions_given_or_recorded():
+    results = pair(2, 0.2, 0.1, params={"conditions": "payload 5 kg at tool"})
+    for fig in plots.figures(results, label="arm").values():
+        title = fig.get_suptitle()
+        assert "(arm)" in title and "payload 5 kg at tool" in title
+    figs = plots.figures(results, conditions="noise 1e-3/1e-2")
+    assert all("noise 1e-3/1e-2" in f.get_suptitle() and "payload" not in f.get_suptitle() for f in figs.values())
+    assert all(
+        ":" in f.get_suptitle() and "—" not in f.get_suptitle() for f in plots.figures(pair(2, 0.2, 0.1)).values()
+    )
+
+
+def test_torque_panels_show_the_limits():
+    limits = [30.0, 45.0]
+    results = pair(2, 0.2, 0.1, params={"torque_limit": limits})
+    figs = plots.figures(results)
+    tau = figs["figure3"].axes[1]
+    marks = [ln for ln in tau.get_lines() if ln.get_gid() == "limit"]
+    assert sorted(ln.get_ydata()[0] for ln in marks) == [-45.0, -30.0, 30.0, 45.0]
+    joint = {ln.get_label(): ln.get_color() for ln in data_lines(tau)}
+    for ln in marks:  # each limit in its joint's colour
+        k = limits.index(abs(ln.get_ydata()[0])) + 1
+        assert ln.get_color() == joint[f"$\\tau_{{{k}}}$"]
+    (norm_limit,) = [ln for ln in figs["comparison"].axes[3].get_lines() if ln.get_gid() == "limit"]
+    assert norm_limit.get_ydata()[0] == pytest.approx(np.hypot(30.0, 45.0))
+    assert tau.get_ylim()[0] <= -45.0 and tau.get_ylim()[1] >= 45.0
+    plain = plots.figures(pair(2, 0.2, 0.1))
+    assert not [ln for f in plain.values() for ax in f.axes for ln in ax.get_lines() if ln.get_gid() == "limit"]
+
+
+def test_comparison_draws_every_controller_in_its_style():
+    names = ("gvc", "classical", "pd_extra")
+    results = {name: synthetic(name, 2, scale=0.1 * (i + 1)) for i, name in enumerate(names)}
+    figs = plots.figures(results)
+    assert list(figs) == ["figure2", "figure3", "figure4", "comparison"]
+    fig = figs["comparison"]
+    for ax in fig.axes:
+        lines = data_lines(ax)
+        assert [ln.get_label() for ln in lines] == [style(name, i).label for i, name in enumerate(names)]
+        assert [ln.get_color() for ln in lines] == [style(name, i).color for i, name in enumerate(names)]
+    a, d = fig.axes[0], fig.axes[3]
+    for ln, r in zip(data_lines(a), results.values(), strict=True):
+        np.testing.assert_allclose(ln.get_ydata(), np.sqrt(np.sum(r.e**2, axis=1)))
+    for ln in data_lines(d):  # τ = a·[3, 4]: ‖τ‖ = 5|a|
+        np.testing.assert_allclose(ln.get_ydata(), 50.0 * np.abs(np.sin(3 * ln.get_xdata())), atol=1e-12)
+    # the paper's figures take the paper's pair, whatever else was run: GVC's errors in 2(b)
+    np.testing.assert_array_equal(data_lines(figs["figure2"].axes[1])[0].get_ydata(), results["gvc"].e[:, 0])
+    np.testing.assert_array_equal(data_lines(figs["figure2"].axes[2])[0].get_ydata(), results["classical"].e[:, 0])
+    assert list(plots.figures({"pd_extra": results["pd_extra"]})) == ["comparison"]

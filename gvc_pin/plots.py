@@ -69,6 +69,8 @@ GVC_LINE = {"linestyle": "-", "linewidth": 1.8}
 CL_LINE = {"linestyle": "--", "linewidth": 1.8}
 TF_STYLE = {"color": "0.45", "linestyle": ":", "linewidth": 1.2}
 LIMIT_STYLE = {"linestyle": "-.", "linewidth": 0.9, "alpha": 0.8}
+DASHES = ("-", "--", "-.", ":")
+"""Line styles of the controllers in the comparison, in run order: curves that coincide stay visible."""
 
 
 # --- data ---------------------------------------------------------------------------------------
@@ -277,23 +279,20 @@ def _limits(ax: Axes, limit: np.ndarray | None, colors: list[str]) -> list[Line2
     return [_proxy(ax, r"$\pm$ torque limit", **LIMIT_STYLE)]
 
 
-def _paper_pair(gvc: SimulationResult | None, classical: SimulationResult | None):
-    """(result, label, colour, line style) of the paper's two controllers that were run."""
-    pair = []
-    for index, (r, line) in enumerate(((gvc, GVC_LINE), (classical, CL_LINE))):
-        if r is not None:
-            s = style(r.controller, index)
-            pair.append((r, s.label, s.color, line))
-    return pair
+def _look(r: SimulationResult, paper_index: int) -> dict:
+    """Label, colour and line style of one of the paper's pair (index 0: GVC, solid; 1: CL, dashed)."""
+    s = style(r.controller, paper_index)
+    return {"label": s.label, "color": s.color, **(GVC_LINE, CL_LINE)[paper_index]}
 
 
 def _both(
     ax: Axes, gvc: SimulationResult | None, classical: SimulationResult | None, field: str, symbol: str, log: bool
 ) -> None:
     """A scalar series of both controllers: GVC solid, CL dashed, each in its colour."""
-    for r, name, color, line in _paper_pair(gvc, classical):
-        y = getattr(r, field)
-        _series(ax, r.t, _positive(y) if log else y, label=f"{symbol}, {name}", color=color, **line)
+    for index, r in enumerate((gvc, classical)):
+        if r is not None:
+            y, look = getattr(r, field), _look(r, index)
+            _series(ax, r.t, _positive(y) if log else y, **{**look, "label": f"{symbol}, {look['label']}"})
     _legend(ax)
 
 
@@ -402,8 +401,8 @@ def figure3(
             handles += lines
     if gvc is not None and classical is not None:
         handles += [
-            _proxy(b, _paper_pair(gvc, None)[0][1], linewidth=1.6),
-            _proxy(b, _paper_pair(None, classical)[0][1], linestyle="--", linewidth=0.9),
+            _proxy(b, _look(gvc, 0)["label"], linewidth=1.6),
+            _proxy(b, _look(classical, 1)["label"], linestyle="--", linewidth=0.9),
         ]
     handles += _limits(b, torque_limit((gvc, classical), n), colors)
     _legend(b, handles)
@@ -449,8 +448,7 @@ def figure4(
 
     if has_gvc:
         _time_axes(a, r"(a) Euclidean norm $\|\Upsilon^{-1}\|_2$, GVC", r"$\|\Upsilon^{-1}\|_2$ [-]", t_f)
-        (_, _, color, line), *_ = _paper_pair(gvc, None)
-        _series(a, gvc.t, gvc.yinv_norm, label=r"$\|\Upsilon^{-1}\|_2$", color=color, **line)
+        _series(a, gvc.t, gvc.yinv_norm, **{**_look(gvc, 0), "label": r"$\|\Upsilon^{-1}\|_2$"})
         a.axhline(1.0, color="k", linewidth=1.0, linestyle="-.", label="1", gid="one")
         a.set_ylim(bottom=min(0.9, float(np.nanmin(gvc.yinv_norm)) - 0.05))
         _legend(a)
@@ -514,8 +512,8 @@ def comparison(
 ) -> Figure:
     """Every controller of a run: (a) ‖θ̃‖, (b) ‖θ̃̇‖ and (c) the kinetic energy K (eq. 7), log
     scales, and (d) the torque norm ‖τ‖, each controller in its colour and label of
-    :func:`gvc_pin.controllers.style`. With torque limits |τ_k| <= L_k, (d) shows ‖L‖, the
-    largest ‖τ‖ they allow."""
+    :func:`gvc_pin.controllers.style` and a line style of :data:`DASHES`. With torque
+    limits |τ_k| <= L_k, (d) shows ‖L‖, the largest ‖τ‖ they allow."""
     if not results:
         raise ValueError("no results to plot; run at least one controller")
     runs = list(results.values())
@@ -537,9 +535,10 @@ def comparison(
     _time_axes(d, r"(d) joint torque norm $\|\tau\|$", r"$\|\tau\|$ [N m]", t_f)
     for index, (name, r) in enumerate(results.items()):
         s = style(name, index)
+        line = {"color": s.color, "label": s.label, "linewidth": 1.6, "linestyle": DASHES[index % len(DASHES)]}
         for ax, field, _, _ in panels:
-            _series(ax, r.t, _positive(getattr(r, field)), color=s.color, linewidth=1.6, label=s.label)
-        _series(d, r.t, np.linalg.norm(r.tau, axis=1), color=s.color, linewidth=1.6, label=s.label)
+            _series(ax, r.t, _positive(getattr(r, field)), **line)
+        _series(d, r.t, np.linalg.norm(r.tau, axis=1), **line)
     limit = torque_limit(runs, runs[0].tau.shape[1])
     if limit is not None and np.all(np.isfinite(limit)):
         d.axhline(

@@ -498,6 +498,7 @@ def test_comparison_draws_every_controller_in_its_style():
         lines = data_lines(ax)
         assert [ln.get_label() for ln in lines] == [style(name, i).label for i, name in enumerate(names)]
         assert [ln.get_color() for ln in lines] == [style(name, i).color for i, name in enumerate(names)]
+        assert len({str(ln.get_linestyle()) for ln in lines}) == 3  # coinciding curves stay apart
     a, d = fig.axes[0], fig.axes[3]
     for ln, r in zip(data_lines(a), results.values(), strict=True):
         np.testing.assert_allclose(ln.get_ydata(), np.sqrt(np.sum(r.e**2, axis=1)))

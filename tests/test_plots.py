@@ -444,6 +444,8 @@ def test_legends_cover_no_data_and_every_text_is_inside_the_figure(figs, many, w
         tight = fig.get_tightbbox(renderer).transformed(fig.dpi_scale_trans)  # every drawn artist, in pixels
         assert frame.x0 <= tight.x0 and tight.x1 <= frame.x1 and frame.y0 <= tight.y0 and tight.y1 <= frame.y1, name
         boxes = [ax.get_tightbbox(renderer) for ax in fig.axes]  # panels with labels and legends apart
+        title = fig._suptitle.get_window_extent(renderer)
+        assert not any(title.overlaps(box) for box in boxes), name
         for i, first in enumerate(boxes):
             for second in boxes[i + 1 :]:
                 assert not first.overlaps(second), name

@@ -170,7 +170,10 @@ def torque_limit(results: Sequence[SimulationResult | None], n: int) -> np.ndarr
     for r in results:
         limit = _params(r).get("torque_limit")
         if limit is not None:
-            return np.broadcast_to(np.asarray(limit, dtype=float), (n,))
+            limit = np.asarray(limit, dtype=float)  # None entries (unlimited joints) become NaN: not drawn
+            if limit.size not in (1, n):
+                raise ValueError(f"params torque_limit has {limit.size} values for {n} joints; give one or {n}")
+            return np.broadcast_to(limit.ravel(), (n,)) if limit.size == n else np.full(n, limit.item())
     return None
 
 

@@ -486,6 +486,11 @@ def test_torque_panels_show_the_limits():
     (norm_limit,) = [ln for ln in figs["comparison"].axes[3].get_lines() if ln.get_gid() == "limit"]
     assert norm_limit.get_ydata()[0] == pytest.approx(np.hypot(30.0, 45.0))
     assert tau.get_ylim()[0] <= -45.0 and tau.get_ylim()[1] >= 45.0
+    half = pair(2, 0.2, 0.1, params={"torque_limit": [30.0, None]})  # joint 2 unlimited
+    unlimited_2 = plots.figure3(half["gvc"], half["classical"]).axes[1]
+    assert [ln.get_ydata()[0] for ln in unlimited_2.get_lines() if ln.get_gid() == "limit"] == [30.0, -30.0]
+    with pytest.raises(ValueError, match="torque_limit has 3 values for 2 joints"):
+        plots.figures(pair(2, 0.2, 0.1, params={"torque_limit": [1.0, 2.0, 3.0]}))
     plain = plots.figures(pair(2, 0.2, 0.1))
     assert not [ln for f in plain.values() for ax in f.axes for ln in ax.get_lines() if ln.get_gid() == "limit"]
 

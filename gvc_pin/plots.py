@@ -80,8 +80,8 @@ def decimate(t: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS) -> tupl
     """Min/max decimation: at most ``max_points`` samples of ``y(t)`` that keep its peaks.
 
     The steps are cut into equal buckets; of each bucket the first, the last and, for every
-    column of ``y`` (1-D: one series; 2-D: rows = steps, e.g. the two coordinates of a phase
-    curve), the samples of its minimum and maximum are kept, in time order. So the extrema of
+    column of ``y`` (1-D: one series; 2-D: rows = steps, columns = series sharing the kept
+    times), the samples of its minimum and maximum are kept, in time order. So the extrema of
     the result are those of the full series (NaN ignored), and a line through the kept samples
     covers the same band as one through all of them. A series of at most ``max_points`` samples
     is returned as it is.

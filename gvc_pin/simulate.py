@@ -134,8 +134,8 @@ class SimulationResult:
 
     @property
     def limited(self) -> bool:
-        """Whether the torque was limited (``tau_cmd`` is then its own array)."""
-        return self.tau_cmd is not self.tau
+        """Whether the applied torque differs from the commanded one (a torque limit was reached)."""
+        return self.tau_cmd is not self.tau and not np.array_equal(self.tau_cmd, self.tau)
 
     def index(self, t: float) -> int:
         """Row of the recorded step nearest to time t."""

@@ -7,6 +7,7 @@ or stated in the paper (θi, θf, |θ̇_d|max = 5.89 rad/s, ‖Υ⁻¹‖ > 1, K
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,7 @@ import pinocchio as pin
 import pytest
 
 from gvc_pin import load_robot, paper_scenario, plots, run
-from gvc_pin.controllers import style
+from gvc_pin.controllers import Recorded, style
 from gvc_pin.scenario import default_scenario
 from gvc_pin.simulate import SimulationResult
 
@@ -290,13 +291,15 @@ def synthetic(controller, n, steps=601, duration=3.0, scale=0.2, params=None, to
         e_norm=np.linalg.norm(e, axis=1),
         ev_norm=np.linalg.norm(v_des - v, axis=1),
         kinetic_energy=0.5 * np.sum(N * v**2, axis=1),
-        u=v,
-        N=N,
-        yinv_norm=1.2 + 0.1 * np.sin(t),
+        recorded={
+            "u": Recorded("u", "rad/s", "quasi-velocities", v),
+            "N": Recorded("N", "kg m^2", "diagonal of N", N),
+            "yinv_norm": Recorded("yinv_norm", "-", "‖Υ⁻¹‖₂", 1.2 + 0.1 * np.sin(t)),
+            "quasi_kinetic_energy": Recorded("quasi_kinetic_energy", "J", "½ N_k u_k²", 0.5 * N * v**2),
+        },
+        params=params or {},
         dt=float(t[1] - t[0]),
     )
-    if params is not None:  # a field of results after the registry refactor; an attribute before it
-        object.__setattr__(result, "params", params)
     return result
 
 
@@ -373,9 +376,11 @@ def test_decimate_path_keeps_a_short_loop_of_a_long_run():
 
 def test_a_long_run_is_drawn_from_a_few_thousand_points_with_its_peaks():
     results = pair(3, 0.3, 0.2, steps=147_001, duration=30.0)
-    for r in results.values():  # a one-step spike in the torque and the error of joint 2
-        r.tau[99_999, 1] = 1e3
-        r.e[88_888, 1] = 0.9
+    for name, r in results.items():  # a one-step spike in the torque and the error of joint 2
+        tau, e = r.tau.copy(), r.e.copy()
+        tau[99_999, 1] = 1e3
+        e[88_888, 1] = 0.9
+        results[name] = dataclasses.replace(r, tau=tau, tau_cmd=None, e=e)
     figs = plots.figures(results, t_f=1.0)
     for name, fig in figs.items():
         for ax in fig.axes:

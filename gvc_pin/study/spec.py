@@ -192,6 +192,8 @@ def parse(doc: dict[str, Any], path: str | Path = "study.toml") -> Study:
     base = {option_name(k, "base"): v for k, v in _table(doc, "base").items()}
     grid = {option_name(k, "grid"): _values(v, "grid", k) for k, v in _table(doc, "grid").items()}
     zipped = {option_name(k, "zip"): _values(v, "zip", k) for k, v in _table(doc, "zip").items()}
+    longest = max((len(v) for v in zipped.values()), default=1)
+    zipped = {k: v * longest if len(v) == 1 else v for k, v in zipped.items()}  # one value goes with every point
     lengths = {len(v) for v in zipped.values()}
     if len(lengths) > 1:
         sizes = ", ".join(f"{k} {len(v)}" for k, v in zipped.items())
@@ -226,7 +228,7 @@ def parse(doc: dict[str, Any], path: str | Path = "study.toml") -> Study:
 
     zip_points = [dict(zip(zipped, vals, strict=True)) for vals in zip(*zipped.values(), strict=True)] or [{}]
     grid_points = [dict(zip(grid, vals, strict=True)) for vals in itertools.product(*grid.values())]
-    axes = tuple(k for k, v in [*grid.items(), *zipped.items()] if len(v) > 1) + tuple(drawn)
+    axes = tuple(k for k, v in [*grid.items(), *zipped.items()] if len({repr(x) for x in v}) > 1) + tuple(drawn)
     points = []
     for g, z, (d, run_seed) in itertools.product(grid_points, zip_points, draws):
         options = {**base, **g, **z, **d}

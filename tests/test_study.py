@@ -1,0 +1,368 @@
+"""gvc-study: study files to runs, rows equal to gvc-sim's own runs, resuming, workers and Dask."""
+
+import csv
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from gvc_pin.cli import main as gvc_sim
+from gvc_pin.study import load, parse, run_point
+from gvc_pin.study.cli import main as gvc_study
+from gvc_pin.study.execute import execute
+from gvc_pin.study.spec import StudyError, read, to_argv
+
+from conftest import ROOT, YASUKAWA
+
+ANNOUNCED = {"model-error", "payload", "seed", "torque-limit", "noise", "control-rate", "friction", "plant"}
+"""gvc-sim options announced by the lead but not merged yet (the example studies use them)."""
+
+
+def _study(tmp_path, text, name="s.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+GRID = f"""
+[base]
+robot = "{YASUKAWA}"
+duration = 0.3
+[grid]
+kd = [3, 9, 27]
+lambda = [6, 12]
+"""
+
+
+# --- the study file -------------------------------------------------------------------------
+
+
+def test_grid_as_written_in_the_issue():
+    study = parse(
+        {"base": {"robot": "robots/yasukawa.urdf", "duration": 3}, "grid": {"kd": [3, 9, 27], "lambda": [6, 12]}}
+    )
+    assert study.axes == ("kd", "lambda")
+    assert [p.params for p in study.points] == [{"kd": k, "lambda": l} for k in (3, 9, 27) for l in (6, 12)]
+    assert [p.run for p in study.points] == list(range(6))
+    assert study.points[0].options == {"robot": "robots/yasukawa.urdf", "duration": 3, "kd": 3, "lambda": 6}
+
+
+def test_ranges_zip_and_constant_axes():
+    study = parse(
+        {
+            "grid": {"kd": {"start": 1, "stop": 100, "num": 3, "log": True}, "dt": {"start": 1, "stop": 3, "num": 3}},
+            "zip": {"start": ["0,0,0", "0.1,0.1,0.1"], "goal": ["1,1,1", "1.1,1.1,1.1"], "duration": 2},
+        }
+    )
+    kd = sorted({p.options["kd"] for p in study.points})
+    np.testing.assert_allclose(kd, [1.0, 10.0, 100.0], rtol=1e-12)
+    assert sorted({p.options["dt"] for p in study.points}) == [1, 2, 3]  # an integer range stays integer
+    assert all(type(p.options["dt"]) is int for p in study.points)
+    assert len(study.points) == 3 * 3 * 2
+    assert {(p.options["start"], p.options["goal"]) for p in study.points} == {
+        ("0,0,0", "1,1,1"),
+        ("0.1,0.1,0.1", "1.1,1.1,1.1"),
+    }
+    assert all(p.options["duration"] == 2 for p in study.points)
+    assert study.axes == ("kd", "dt", "start", "goal")  # duration has one value: not a varied axis
+
+
+def test_random_draws_are_reproducible_from_the_run_seed():
+    doc = {"random": {"n": 50, "seed": 7, "kd": {"low": 5, "high": 15}, "lambda": {"low": 1, "high": 100, "log": True}}}
+    a, b = parse(doc), parse(doc)
+    assert [p.options for p in a.points] == [p.options for p in b.points]
+    seeds = [p.seed for p in a.points]
+    assert len(set(seeds)) == 50
+    kd = np.array([p.options["kd"] for p in a.points])
+    lam = np.array([p.options["lambda"] for p in a.points])
+    assert kd.min() >= 5 and kd.max() <= 15 and lam.min() >= 1 and lam.max() <= 100
+    # every row's seed alone gives its draw (the documented rule: keys in file order)
+    for p in a.points[:5]:
+        rng = np.random.default_rng(p.seed)
+        assert p.options["kd"] == rng.uniform(5, 15)
+        assert p.options["lambda"] == pytest.approx(np.exp(rng.uniform(np.log(1), np.log(100))), rel=1e-15)
+    other = parse({"random": {**doc["random"], "seed": 8}})
+    assert [p.options["kd"] for p in other.points] != list(kd)
+
+
+@pytest.mark.parametrize(
+    ("doc", "words"),
+    [
+        ({"grid": {"kdd": [1, 2]}}, ["unknown option 'kdd'", "did you mean kd"]),
+        ({"base": {"out": "x"}}, ["out", "not a setting of a run"]),
+        ({"grids": {"kd": [1]}}, ["'grids'", "did you mean [grid]"]),
+        ({"base": {"kd": 3}, "grid": {"kd": [1, 2]}}, ["kd is in both [base] and [grid]"]),
+        ({"zip": {"kd": [1, 2], "lambda": [1, 2, 3]}}, ["different lengths", "kd 2", "lambda 3"]),
+        ({"grid": {"kd": {"start": 1, "stop": 2}}}, ["missing num"]),
+        ({"random": {"kd": {"low": 1, "high": 2}}}, ["no n"]),
+        ({"random": {"n": 3, "kd": [1, 2]}}, ["give a distribution"]),
+        ({"grid": {"kd": []}}, ["empty list"]),
+    ],
+)
+def test_bad_study_files_are_named(doc, words):
+    with pytest.raises(StudyError) as info:
+        parse(doc)
+    assert all(w in str(info.value) for w in words), str(info.value)
+
+
+def test_options_become_gvc_sims_command_line():
+    argv = to_argv({"kd": [9, 9, 3], "start": [-1.5, 0.25, 2], "sampled": False, "robot": "ur5", "dt": 0.1 + 0.2})
+    assert argv == ["ur5", "--kd=9,9,3", "--start=-1.5,0.25,2", "--no-sampled", f"--dt={0.1 + 0.2!r}"]
+
+
+@pytest.mark.parametrize(
+    ("base", "grid", "words"),
+    [
+        ("", 'kd = [3, "x"]', ["run 1", "kd = 'x'", "--kd", "'x' is not a number"]),
+        ("", "kd = [3, -1]", ["run 1", "--kd must be positive"]),
+        ("", "lambda = [[1, 2]]", ["--lambda has 2 values for 3 joints"]),
+        ("ordering = 'lr'", "", ["--ordering", "invalid choice"]),
+        ("kdd = 3", "", ["unknown option 'kdd'"]),
+    ],
+)
+def test_bad_values_stop_the_study_before_any_run(tmp_path, capsys, base, grid, words):
+    path = _study(tmp_path, f'[base]\nrobot = "{YASUKAWA}"\nduration = 0.2\n{base}\n[grid]\n{grid}\n')
+    out = tmp_path / "out"
+    assert gvc_study([str(path), "--out", str(out)]) == 2
+    err = [line for line in capsys.readouterr().err.splitlines() if "warning" not in line]
+    assert len(err) == 1 and err[0].startswith("gvc-study: error: "), err
+    assert all(w in err[0] for w in words), err[0]
+    assert not out.exists()  # nothing ran, nothing was written
+
+
+def test_dry_run_counts_runs(tmp_path, capsys):
+    path = _study(tmp_path, GRID)
+    assert gvc_study([str(path), "--dry-run", "--workers", "2", "--out", str(tmp_path / "o")]) == 0
+    line = capsys.readouterr().out.strip()
+    assert line.startswith("6 runs, 12 rows") and "on 2 workers" in line
+    assert not (tmp_path / "o").exists()
+
+
+# --- one run --------------------------------------------------------------------------------
+
+
+def _read_csv(path):
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    data = np.array(rows[1:], dtype=float)
+    return {h: data[:, i] for i, h in enumerate(rows[0])}
+
+
+def test_a_row_equals_the_same_gvc_sim_run(tmp_path):
+    """The row's metrics against gvc-sim's files of the same options, recomputed here from
+    the CSV (np.trapezoid, numpy max) and summary.json."""
+    options = {"robot": str(YASUKAWA), "kd": 27, "lambda": 6, "duration": 1.5, "sampled": True}
+    out = tmp_path / "sim"
+    assert gvc_sim([*to_argv(options), "--out", str(out), "--no-plots", "-q"]) == 0
+    doc = json.loads((out / "summary.json").read_text())
+    rows = {r["controller"]: r for r in run_point(options)}
+    assert list(rows) == doc["controllers"]
+    for name, row in rows.items():
+        col = _read_csv(out / f"{name}.csv")
+        tau = np.column_stack([col[f"tau_{k}"] for k in (1, 2, 3)])
+        after = col["t"] >= 1.0 - 1e-9
+        assert row["status"] == "ok"
+        assert row["e_final"] == doc["results"][name]["at"]["1.5"]["e_norm"]
+        assert [row[f"peak_tau_{k}"] for k in (1, 2, 3)] == doc["results"][name]["max_abs_tau"]
+        assert row["e_int"] == pytest.approx(np.trapezoid(col["e_norm"], col["t"]), rel=1e-13)
+        assert row["e2_int"] == pytest.approx(np.trapezoid(col["e_norm"] ** 2, col["t"]), rel=1e-13)
+        assert row["effort"] == pytest.approx(np.trapezoid((tau**2).sum(axis=1), col["t"]), rel=1e-13)
+        assert row["e_max_after_tf"] == col["e_norm"][after].max()
+        rms = np.sqrt(np.trapezoid(col["e_norm"][after] ** 2, col["t"][after]) / 0.5)
+        assert row["e_rms_after_tf"] == pytest.approx(rms, rel=1e-12)
+
+
+def test_failures_are_rows_not_exceptions():
+    (refused,) = run_point({"robot": str(YASUKAWA), "kd": [1, 2]})
+    assert refused["status"] == "refused" and "--kd has 2 values for 3 joints" in refused["message"]
+    rows = run_point({"robot": str(YASUKAWA), "dt": 0.2, "kd": 200, "duration": 1.0})
+    assert [r["status"] for r in rows] == ["diverged", "diverged"]
+    for r in rows:
+        assert 0 < r["diverged_t"] <= 1.0 and r["diverged_joint"].startswith("joint")
+        assert f"t = {r['diverged_t']:.4g} s" in r["message"]
+    (missing,) = run_point({"robot": str(ROOT / "no-such-arm.urdf")})
+    assert missing["status"] == "refused" and "no such file" in missing["message"]
+
+
+# --- whole studies --------------------------------------------------------------------------
+
+MIXED = f"""
+[base]
+robot = "{YASUKAWA}"
+duration = 0.5
+[grid]
+dt = [0.005, 0.1]
+kd = [9, 200]
+[random]
+n = 2
+seed = 3
+lambda = {{low = 6, high = 7}}
+"""
+
+
+@pytest.fixture(scope="module")
+def local_table(tmp_path_factory):
+    """The MIXED study on one process: 8 runs, the dt = 0.1, kd = 200 ones diverge."""
+    tmp = tmp_path_factory.mktemp("local")
+    path = _study(tmp, MIXED)
+    outcome = execute(read(path), tmp / "out", workers=1, quiet=True)
+    return path, tmp / "out", outcome.table
+
+
+def test_the_table(local_table):
+    _, out, df = local_table
+    assert list(df.columns[:5]) == ["run", "dt", "kd", "lambda", "seed"]
+    assert len(df) == 16 and df["run"].tolist() == [r for r in range(8) for _ in range(2)]
+    assert df["controller"].tolist() == ["classical", "gvc"] * 8
+    diverged = df[(df["dt"] == 0.1) & (df["kd"] == 200)]
+    assert (diverged["status"] == "diverged").all() and diverged["e_final"].isna().all()
+    ok = df["status"] == "ok"
+    assert df.loc[ok, "e_final"].notna().all() and df.loc[~ok, "e_final"].isna().all() and ok.sum() >= 8
+    assert (df.loc[~ok, "message"].str.contains("diverged at t = ")).all()
+    # the random draws are shared by every grid point (common random numbers) and reproducible
+    assert df.groupby("run")["lambda"].first().tolist()[:2] == df.groupby("run")["lambda"].first().tolist()[2:4]
+    pd.testing.assert_frame_equal(load(out), df)
+    csv_table = pd.read_csv(out / "runs.csv", keep_default_na=False, na_values=[""])
+    np.testing.assert_allclose(csv_table["e_int"], df["e_int"], rtol=1e-15)
+    assert not (out / "runs").exists()  # per-run CSVs only with --keep-runs
+
+
+def test_two_workers_and_other_chunks_give_the_same_table(local_table, tmp_path):
+    path, _, df = local_table
+    two = execute(read(path), tmp_path / "two", workers=2, chunk=3, quiet=True, keep_runs=True)
+    pd.testing.assert_frame_equal(two.table, df)
+    kept = _read_csv(tmp_path / "two" / "runs" / "000000" / "gvc.csv")
+    assert kept["e_norm"][-1] == df.loc[(df["run"] == 0) & (df["controller"] == "gvc"), "e_final"].item()
+
+
+def test_an_interrupted_study_computes_only_what_is_missing(local_table, tmp_path):
+    path, _, df = local_table
+    first = execute(read(path), tmp_path / "r", workers=1, chunk=2, quiet=True)
+    parts = sorted((tmp_path / "r" / "parts").glob("*.parquet"))
+    assert len(parts) == 4 and first.computed == 8
+    for p in parts[1:3]:  # as if the study had stopped before these chunks were written
+        p.unlink()
+    (tmp_path / "r" / "runs.parquet").unlink()
+    again = execute(read(path), tmp_path / "r", workers=1, quiet=True)
+    assert (again.computed, again.reused) == (4, 4)
+    pd.testing.assert_frame_equal(again.table, df)
+    pd.testing.assert_frame_equal(load(tmp_path / "r"), df)
+
+
+def test_a_changed_study_is_refused_unless_restart(tmp_path, capsys):
+    out = tmp_path / "c"
+    small = _study(tmp_path, GRID.replace("[3, 9, 27]", "[3]"))
+    assert gvc_study([str(small), "--out", str(out), "--workers", "1", "--no-plots", "-q"]) == 0
+    changed = _study(tmp_path, GRID.replace("[3, 9, 27]", "[3, 9]"))
+    assert gvc_study([str(changed), "--out", str(out), "--workers", "1", "-q"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "grid.kd is [3, 9], was [3]" in err and "--restart" in err
+    assert gvc_study([str(changed), "--out", str(out), "--workers", "1", "--no-plots", "-q", "--restart"]) == 0
+    assert load(out)["kd"].tolist() == [3] * 4 + [9] * 4
+
+
+def _wait_for(predicate, timeout, what):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return
+        time.sleep(0.2)
+    raise TimeoutError(f"{what} did not start within {timeout} s")
+
+
+def test_dask_cluster_gives_the_same_table(local_table, tmp_path):
+    """A real scheduler and two workers, each its own process, on 127.0.0.1."""
+    dask = Path(sys.executable).parent / "dask"
+    if not dask.is_file():
+        pytest.skip("the dask command is not installed beside this Python")
+    path, _, df = local_table
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    info = tmp_path / "scheduler.json"
+    common = ["--no-dashboard"]
+    procs = []
+    try:
+        procs.append(
+            subprocess.Popen(
+                [dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--scheduler-file", info, *common],
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        )
+        _wait_for(info.is_file, 60, "the Dask scheduler")
+        for _ in range(2):
+            procs.append(
+                subprocess.Popen(
+                    [dask, "worker", "--scheduler-file", info, "--host", "127.0.0.1", "--nthreads", "1", *common],
+                    env=env,
+                    cwd=tmp_path,
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                )
+            )
+        address = json.loads(info.read_text())["address"]
+        from distributed import Client
+
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(2, timeout=60)
+        outcome = execute(read(path), tmp_path / "dask", dask=address, chunk=2, quiet=True)
+        pd.testing.assert_frame_equal(outcome.table, df)
+    finally:
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(timeout=10)
+
+
+# --- figures and examples -------------------------------------------------------------------
+
+
+def test_heatmaps_and_their_ratio(tmp_path):
+    from gvc_pin.study.figures import heatmaps, study_figures
+
+    path = _study(tmp_path, GRID.replace("0.3", "0.2"))
+    study = read(path)
+    df = execute(study, tmp_path / "out", workers=1, quiet=True).table
+    fig = heatmaps(df, "e_final", "lambda", "kd", ("classical", "gvc"))
+    panels = [ax for ax in fig.axes if ax.images]
+    assert [ax.get_title() for ax in panels][:2] == ["CL (eq. 8)", "GVC (eq. 10)"]
+    ratio = panels[2].images[0].get_array()
+    cl = df[df.controller == "classical"].set_index(["kd", "lambda"])["e_final"]
+    gvc = df[df.controller == "gvc"].set_index(["kd", "lambda"])["e_final"]
+    assert ratio.shape == (3, 2)
+    assert ratio[2, 0] == pytest.approx(cl[(27, 6)] / gvc[(27, 6)], rel=1e-12)  # rows kd, columns lambda
+    names = set(study_figures(df, study))
+    assert {"heatmap_e_final", "heatmap_effort"} <= names and not any(n.startswith("distribution") for n in names)
+
+
+def test_distributions_of_random_draws(local_table):
+    from gvc_pin.study.figures import distributions, study_figures
+
+    path, _, df = local_table
+    fig = distributions(df, "e_final")
+    (ax,) = fig.axes
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["CL (eq. 8)", "GVC (eq. 10)"]
+    assert f"({(df.status == 'ok').sum()} runs)" in ax.get_title()  # diverged rows have no e_final
+    assert any(n.startswith("distribution_") for n in study_figures(df, read(path)))
+
+
+@pytest.mark.parametrize("name", ["gains", "robustness", "arms"])
+def test_example_studies_parse(name):
+    try:
+        study = read(ROOT / "examples" / "studies" / f"{name}.toml")
+    except StudyError as exc:
+        unknown = str(exc).split("unknown option '")[-1].split("'")[0]
+        if unknown in ANNOUNCED:
+            pytest.skip(f"gvc-sim has no --{unknown} yet")
+        raise
+    assert len(study.points) > 1 and study.axes

@@ -3,6 +3,7 @@
 import csv
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -366,3 +367,30 @@ def test_example_studies_parse(name):
             pytest.skip(f"gvc-sim has no --{unknown} yet")
         raise
     assert len(study.points) > 1 and study.axes
+
+
+def test_ctrl_c_then_the_same_command_ends_with_the_uninterrupted_table(tmp_path):
+    """gvc-study in its own process, SIGINT once two chunks are written (exit 130), rerun."""
+    path = _study(tmp_path, GRID.replace("0.3", "3"))
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "gvc_pin.study.cli", str(path), "--out", str(out), "--workers", "1"]
+    command += ["--chunk", "1", "--no-plots", "-q"]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for(lambda: len(list((out / "parts").glob("*.parquet"))) >= 2 or proc.poll() is not None, 60, "parts")
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+    if proc.returncode == 0:
+        pytest.skip("the study ended before it could be interrupted")
+    assert proc.returncode == 130 and "rerun the same command to finish" in err
+    done = len(list((out / "parts").glob("*.parquet")))
+    assert 2 <= done < 6 and not (out / "runs.parquet").exists()
+    again = execute(read(path), out, workers=1, quiet=True)
+    assert (again.computed, again.reused) == (6 - done, done)
+    whole = execute(read(path), tmp_path / "whole", workers=1, quiet=True)
+    pd.testing.assert_frame_equal(again.table, whole.table)

@@ -11,7 +11,7 @@ import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, replace
-from multiprocessing import get_context
+from multiprocessing import active_children, get_context
 from pathlib import Path
 from typing import Any
 
@@ -216,8 +216,10 @@ def _on_processes(workers, todo, chunk, keep, finished, log) -> int:
                     log(f"a chunk was lost ({type(exc).__name__}: {exc}); rerun the same command to finish")
                 continue
             finished(rows)
-    except BaseException:
+    except BaseException:  # Ctrl-C: stop the workers now, the chunks in flight are lost
         pool.shutdown(wait=False, cancel_futures=True)
+        for child in active_children():
+            child.terminate()
         raise
     pool.shutdown(wait=True)
     return lost

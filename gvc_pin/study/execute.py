@@ -212,8 +212,8 @@ def _on_processes(workers, todo, chunk, keep, finished, log) -> int:
                 rows = fut.result()
             except Exception as exc:  # a worker died (killed, out of memory): its runs stay missing
                 lost += 1
-                if log is not None:
-                    log(f"a chunk was lost ({type(exc).__name__}: {exc}); rerun the same command to finish")
+                if log is not None and lost == 1:  # a broken pool fails every chunk left: say it once
+                    log(f"chunks lost ({type(exc).__name__}: {exc}); rerun the same command to finish")
                 continue
             finished(rows)
     except BaseException:  # Ctrl-C: stop the workers now, the chunks in flight are lost

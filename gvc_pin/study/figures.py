@@ -70,9 +70,10 @@ def _norm(values: np.ndarray) -> Normalize:
 
 def _panel(fig: Figure, ax, grid: pd.DataFrame, title: str, label: str, norm: Normalize | None = None, cmap="viridis"):
     values = grid.to_numpy(dtype=float)
-    image = ax.imshow(values, origin="lower", aspect="auto", cmap=cmap, norm=norm or _norm(values))
-    ax.set_xticks(range(grid.shape[1]), [f"{x:g}" if isinstance(x, float) else str(x) for x in grid.columns])
-    ax.set_yticks(range(grid.shape[0]), [f"{y:g}" if isinstance(y, float) else str(y) for y in grid.index])
+    norm = norm or _norm(values)
+    image = ax.imshow(values, origin="lower", aspect="auto", cmap=cmap, norm=norm)
+    ax.set_xticks(range(grid.shape[1]), [_tick(x) for x in grid.columns])
+    ax.set_yticks(range(grid.shape[0]), [_tick(y) for y in grid.index])
     ax.set_xlabel(grid.columns.name)
     ax.set_ylabel(grid.index.name)
     ax.set_title(title)
@@ -80,8 +81,15 @@ def _panel(fig: Figure, ax, grid: pd.DataFrame, title: str, label: str, norm: No
         for i in range(grid.shape[0]):
             for j in range(grid.shape[1]):
                 if np.isfinite(values[i, j]):
-                    ax.text(j, i, f"{values[i, j]:.3g}", ha="center", va="center", color="w", fontsize=8)
+                    level = float(norm(values[i, j]))
+                    dark = level < 0.6 if cmap == "viridis" else not 0.25 < level < 0.75  # text readable on its cell
+                    color = "w" if dark else "k"
+                    ax.text(j, i, f"{values[i, j]:.3g}", ha="center", va="center", color=color, fontsize=8)
     fig.colorbar(image, ax=ax, label=label)
+
+
+def _tick(value) -> str:
+    return f"{value:.3g}" if isinstance(value, float) else str(value)
 
 
 def _grid(df: pd.DataFrame, metric: str, x: str, y: str, controller: str) -> pd.DataFrame:
@@ -145,7 +153,7 @@ def by_axis(df: pd.DataFrame, metric: str, x: str) -> Figure:
         s = df[df["controller"] == name].groupby(x, sort=False)[metric].median().reindex(order)
         st = style(name, k)
         ax.plot(range(len(order)), s.to_numpy(dtype=float), "o-", color=st.color, label=st.label)
-    ax.set_xticks(range(len(order)), [f"{v:g}" if isinstance(v, float) else str(v) for v in order], rotation=45)
+    ax.set_xticks(range(len(order)), [_tick(v) for v in order], rotation=45, ha="right")
     values = df[metric].to_numpy(dtype=float)
     values = values[np.isfinite(values)]
     if values.size and np.all(values > 0) and values.max() / values.min() > 100:

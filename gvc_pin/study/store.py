@@ -58,7 +58,7 @@ def open_dir(out: Path, study: Study, restart: bool = False) -> None:
     difference) unless ``restart``, which empties it first."""
     record = out / STUDY
     if restart and out.exists():
-        for name in (PARTS, "runs"):
+        for name in (PARTS, "runs", "figures"):
             shutil.rmtree(out / name, ignore_errors=True)
         for name in (STUDY, f"{TABLE}.parquet", f"{TABLE}.csv"):
             (out / name).unlink(missing_ok=True)

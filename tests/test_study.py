@@ -300,7 +300,9 @@ def test_dask_cluster_gives_the_same_table(local_table, tmp_path):
         for _ in range(2):
             procs.append(
                 subprocess.Popen(
-                    [dask, "worker", "--scheduler-file", info, "--host", "127.0.0.1", "--nthreads", "1", *common],
+                    [dask, "worker", "--scheduler-file", info, "--host", "127.0.0.1", "--nthreads", "1", "--no-nanny"]
+                    + ["--preload", "gvc_pin.study.runner"]
+                    + common,
                     env=env,
                     cwd=tmp_path,
                     stdout=subprocess.DEVNULL,
@@ -315,14 +317,14 @@ def test_dask_cluster_gives_the_same_table(local_table, tmp_path):
         outcome = execute(read(path), tmp_path / "dask", dask=address, chunk=2, quiet=True)
         pd.testing.assert_frame_equal(outcome.table, df)
     finally:
-        for p in procs:
+        for p in reversed(procs):  # workers first, then the scheduler
             p.terminate()
         for p in procs:
             try:
-                p.wait(timeout=10)
+                p.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 p.kill()
-                p.wait(timeout=10)
+                p.wait(timeout=5)
 
 
 # --- figures and examples -------------------------------------------------------------------
@@ -394,3 +396,22 @@ def test_ctrl_c_then_the_same_command_ends_with_the_uninterrupted_table(tmp_path
     assert (again.computed, again.reused) == (6 - done, done)
     whole = execute(read(path), tmp_path / "whole", workers=1, quiet=True)
     pd.testing.assert_frame_equal(again.table, whole.table)
+
+
+def test_an_axis_of_numbers_and_lists_is_one_column_of_text(tmp_path):
+    path = _study(tmp_path, GRID.replace("kd = [3, 9, 27]", "kd = [3, [9, 9, 3]]").replace("0.3", "0.1"))
+    df = execute(read(path), tmp_path / "out", workers=1, quiet=True).table
+    assert df["kd"].tolist() == ["3"] * 4 + ["9,9,3"] * 4 and (df["status"] == "ok").all()
+
+
+def test_progress_without_a_terminal_is_a_line_in_the_log():
+    import io
+
+    from gvc_pin.study.execute import Progress
+
+    log = io.StringIO()
+    progress = Progress(total=10, done=4, stream=log, every=0.0)
+    progress.update(runs=2, failed=1)
+    progress.close()
+    (line,) = log.getvalue().splitlines()
+    assert line.startswith("gvc-study: 6/10 runs done, 1 failed, ") and "runs/s" in line and "min left" in line

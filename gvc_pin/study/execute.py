@@ -34,6 +34,7 @@ class Plan:
     robot: tuple[str, tuple[str, ...]]
     steps: int
     controllers: int
+    dt: float
 
 
 def absolute(points: tuple[Point, ...]) -> tuple[Point, ...]:
@@ -61,23 +62,22 @@ def check(study: Study, warn: Callable[[str], None] | None = None) -> list[Plan]
             for w in robot.warnings:
                 warn(w)
         steps = math.ceil(scenario.duration / scenario.dt - 1e-9)
-        plans.append(Plan((robot.source, tuple(robot.locked)), steps, len(controllers)))
+        plans.append(Plan((robot.source, tuple(robot.locked)), steps, len(controllers), scenario.dt))
     return plans
 
 
-def estimate(study: Study, plans: list[Plan], workers: int, probe: float = 0.2) -> float:
-    """Seconds the study should take on ``workers`` processes: one short run (``probe`` s
-    simulated) of each robot times the RK4 steps of every run."""
+def estimate(study: Study, plans: list[Plan], workers: int, probe_steps: int = 100) -> float:
+    """Seconds the study should take on ``workers`` processes: a short run (``probe_steps``
+    RK4 steps) of each robot, timed, times the RK4 steps of every run."""
     per_step: dict[tuple, float] = {}
     for p, plan in zip(study.points, plans, strict=True):
         if plan.robot in per_step:
             continue
-        short = {**p.options, "duration": probe}
-        run_point(short)  # load and warm up
+        short = {**p.options, "duration": probe_steps * plan.dt, "dt": plan.dt}
+        run_point(short)  # warm up (first calls, caches)
         start = time.perf_counter()
         run_point(short)
-        probe_plan = check(replace(study, points=(replace(p, options=short),)))[0]
-        per_step[plan.robot] = (time.perf_counter() - start) / max(1, probe_plan.steps * probe_plan.controllers)
+        per_step[plan.robot] = (time.perf_counter() - start) / (probe_steps * plan.controllers)
     total = sum(per_step[plan.robot] * plan.steps * plan.controllers for plan in plans)
     return total / max(1, workers)
 
@@ -230,7 +230,13 @@ def _on_dask(address, todo, chunk, keep, finished, log) -> int:
     from distributed import as_completed as dask_completed
 
     lost = 0
-    with Client(address, timeout="30s") as client:
+    try:
+        client = Client(address, timeout="30s")
+    except (OSError, ValueError) as exc:
+        raise StudyError(
+            f"--dask {address}: cannot reach a scheduler ({exc}); start one (dask scheduler) or fix the address"
+        ) from None
+    with client:
         workers = sum(client.nthreads().values()) or 1
         size = chunk or chunk_size(len(todo), workers)
         futures = client.map(run_chunk, list(chunks(todo, size)), keep=keep, pure=False)

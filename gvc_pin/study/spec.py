@@ -26,7 +26,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from difflib import get_close_matches
 from functools import cache
 from pathlib import Path
@@ -235,7 +235,16 @@ def parse(doc: dict[str, Any], path: str | Path = "study.toml") -> Study:
         seed_value = options.get("seed", run_seed)
         params = {k: _display(options[k]) for k in axes}
         points.append(Point(len(points), options, params, seed_value if isinstance(seed_value, int) else None))
-    return Study(Path(path), doc, tuple(points), axes, tuple(drawn))
+    return Study(Path(path), doc, _one_type(points, axes), axes, tuple(drawn))
+
+
+def _one_type(points: list[Point], axes: tuple[str, ...]) -> tuple[Point, ...]:
+    """The points with every table column of one type: an axis mixing text and numbers
+    (``kd = [9, [9, 9, 3]]``) shows all its values as text."""
+    mixed = [a for a in axes if len({isinstance(p.params[a], str) for p in points}) > 1]
+    if not mixed:
+        return tuple(points)
+    return tuple(replace(p, params={k: str(v) if k in mixed else v for k, v in p.params.items()}) for p in points)
 
 
 def read(path: str | Path) -> Study:

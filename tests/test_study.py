@@ -286,6 +286,7 @@ def test_dask_cluster_gives_the_same_table(local_table, tmp_path):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     info = tmp_path / "scheduler.json"
     common = ["--no-dashboard"]
+    worker_options = ["--nthreads", "1", "--no-nanny", "--preload", "gvc_pin.study.runner"]
     procs = []
     try:
         procs.append(
@@ -300,9 +301,7 @@ def test_dask_cluster_gives_the_same_table(local_table, tmp_path):
         for _ in range(2):
             procs.append(
                 subprocess.Popen(
-                    [dask, "worker", "--scheduler-file", info, "--host", "127.0.0.1", "--nthreads", "1", "--no-nanny"]
-                    + ["--preload", "gvc_pin.study.runner"]
-                    + common,
+                    [dask, "worker", "--scheduler-file", info, "--host", "127.0.0.1", *worker_options, *common],
                     env=env,
                     cwd=tmp_path,
                     stdout=subprocess.DEVNULL,

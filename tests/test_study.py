@@ -414,3 +414,12 @@ def test_progress_without_a_terminal_is_a_line_in_the_log():
     progress.close()
     (line,) = log.getvalue().splitlines()
     assert line.startswith("gvc-study: 6/10 runs done, 1 failed, ") and "runs/s" in line and "min left" in line
+
+
+def test_several_robots_share_one_table(tmp_path):
+    path = _study(tmp_path, f'[base]\nduration = 0.1\n[grid]\nrobot = ["{YASUKAWA}", "ur5"]\n')
+    df = execute(read(path), tmp_path / "out", workers=1, quiet=True).table
+    assert df["robot"].tolist() == [str(YASUKAWA)] * 2 + ["ur5"] * 2 and (df["status"] == "ok").all()
+    peaks = [f"peak_tau_{k}" for k in range(1, 7)]
+    assert list(df.columns[-8:-2]) == peaks
+    assert df.loc[:1, peaks[3:]].isna().all().all() and df.loc[2:, peaks].notna().all().all()

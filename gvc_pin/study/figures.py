@@ -177,7 +177,7 @@ def study_figures(df: pd.DataFrame, study: Study, ratio: tuple[str, str] | None 
             out[f"heatmap_{metric}"] = heatmaps(df, metric, fixed[1], fixed[0], ratio)
         elif len(fixed) == 1:
             out[f"{metric}_by_{fixed[0]}"] = by_axis(df, metric, fixed[0])
-        if study.random or len(fixed) > 2:
+        if study.draws or len(fixed) > 2:
             out[f"distribution_{metric}"] = distributions(df, metric)
     return out
 

@@ -75,13 +75,15 @@ class Point:
 @dataclass(frozen=True)
 class Study:
     """A parsed study file: its TOML ``table``, the ``points`` in run order, the varied option
-    names (``axes``, grid and zip first, then random ones) and those drawn at random."""
+    names (``axes``, grid and zip first, then random ones), those drawn at random and the
+    number of random draws (0 without ``[random]``)."""
 
     path: Path
     table: dict[str, Any]
     points: tuple[Point, ...]
     axes: tuple[str, ...]
     random: tuple[str, ...] = ()
+    draws: int = 0
 
 
 @cache
@@ -235,7 +237,7 @@ def parse(doc: dict[str, Any], path: str | Path = "study.toml") -> Study:
         seed_value = options.get("seed", run_seed)
         params = {k: _display(options[k]) for k in axes}
         points.append(Point(len(points), options, params, seed_value if isinstance(seed_value, int) else None))
-    return Study(Path(path), doc, _one_type(points, axes), axes, tuple(drawn))
+    return Study(Path(path), doc, _one_type(points, axes), axes, tuple(drawn), n or 0)
 
 
 def _one_type(points: list[Point], axes: tuple[str, ...]) -> tuple[Point, ...]:

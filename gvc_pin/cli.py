@@ -429,6 +429,7 @@ def summarize(results: dict[str, SimulationResult], scenario: Scenario) -> dict:
             },
             "metrics": metrics(r, scenario.t_f),
             "max_abs_tau": np.abs(r.tau).max(axis=0).tolist(),
+            "status": r.status,
             "params": dict(r.params),
             "wall_time_s": r.wall_time,
         }
@@ -440,13 +441,13 @@ def summarize(results: dict[str, SimulationResult], scenario: Scenario) -> dict:
 
 QUANTITIES = (("e_norm", "‖θ̃‖", "rad"), ("ev_norm", "‖θ̃̇‖", "rad/s"), ("kinetic_energy", "K", "J"))
 METRIC_ROWS = (
-    ("iae", "∫‖θ̃‖dt", "rad s"),
-    ("ise", "∫‖θ̃‖²dt", "rad² s"),
-    ("rms_after_tf", "RMS ‖θ̃‖, t > t_f", "rad"),
-    ("max_after_tf", "max ‖θ̃‖, t > t_f", "rad"),
+    ("e_int", "∫‖θ̃‖dt", "rad s"),
+    ("e2_int", "∫‖θ̃‖²dt", "rad² s"),
+    ("e_rms_after_tf", "RMS ‖θ̃‖ after t_f", "rad"),
+    ("e_max_after_tf", "max ‖θ̃‖ after t_f", "rad"),
     ("effort", "∫‖τ‖²dt", "N² m² s"),
     ("saturated_fraction", "time saturated", "-"),
-    ("settling_time", "settling time", "s"),
+    ("settling_time", "settling time (2 %)", "s"),
 )
 """The second block of the table: metrics of :mod:`gvc_pin.metrics` shown when present."""
 

@@ -150,7 +150,7 @@ def test_dry_run_counts_runs(tmp_path, capsys):
 
 def _read_csv(path):
     with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
+        rows = [r for r in csv.reader(fh) if not r[0].startswith("#")]  # the first line is the run's metadata
     data = np.array(rows[1:], dtype=float)
     return {h: data[:, i] for i, h in enumerate(rows[0])}
 

@@ -15,10 +15,11 @@ from typing import Any
 import numpy as np
 
 from ..cli import build_parser, configure
+from ..controllers import PAPER_CONTROLLERS
 from ..metrics import metrics
 from ..robot import Robot, load_robot
-from ..scenario import CONTROLLERS, Scenario, run
-from ..simulate import SimulationDiverged
+from ..scenario import Scenario, run
+from ..simulate import SimulationDiverged, time_grid
 from .spec import Point, to_argv
 
 STATUSES = ("ok", "diverged", "refused")
@@ -51,9 +52,7 @@ def robot_of(path: str, lock: tuple[str, ...] = ()) -> Robot:
 
 
 def _chosen(value: Any) -> tuple[str, ...]:
-    if value is None or value == "both":
-        return CONTROLLERS
-    return tuple(value) if isinstance(value, list | tuple) else (value,)
+    return PAPER_CONTROLLERS if value is None else tuple(value)
 
 
 def prepare(argv: list[str]) -> tuple[Robot, Scenario, tuple[str, ...]]:
@@ -63,7 +62,11 @@ def prepare(argv: list[str]) -> tuple[Robot, Scenario, tuple[str, ...]]:
     if args.robot is None:
         raise ValueError("no robot; give robot = FILE.urdf or a stock robot name in [base] or an axis")
     robot = robot_of(args.robot, tuple(args.lock or ()))
-    return robot, configure(args, robot), _chosen(args.controller)
+    chosen = _chosen(args.controller)
+    scenario = configure(args, robot, None, chosen)
+    scenario.conditions(robot.model)  # every condition checked, as gvc-sim does before a run
+    time_grid(scenario.duration, scenario.dt, scenario.max_steps)
+    return robot, scenario, chosen
 
 
 def _row(name: str, status: str, message: str = "", t: float = math.nan, joint: str = "") -> dict[str, Any]:

@@ -18,6 +18,13 @@ consistent: its pseudo-inertia J(â_k) (4×4, positive semi-definite for a real 
 smallest eigenvalue at or above min(λ_min(J(π_k)), 10⁻⁶ tr J(π_k)) of the nominal link, which
 also keeps M̂ positive definite. The projection clips the eigenvalues (the nearest such matrix
 in the Frobenius norm) and is inactive while the estimate stays admissible.
+
+Γ measures parameter errors in the same Frobenius norm of pseudo-inertias: for one link,
+Γ_k = γ_k (AᵀA)⁻¹ where A maps π_k to J(π_k) (‖J(π_k)‖_F² = π_kᵀ AᵀA π_k), so that the
+Lyapunov function of Slotine and Li's proof is ½ sᵀ M s + Σ_k ‖J(π_k) − J(â_k)‖_F² / (2 γ_k).
+Then the eigenvalue clipping is the orthogonal projection in Γ⁻¹'s metric onto a convex set
+holding the true parameters, so it never increases that function (with a diagonal Γ it could:
+the clipping would be oblique). With ten values per body, Γ_k = diag(√γ_k) (AᵀA)⁻¹ diag(√γ_k).
 """
 
 from __future__ import annotations
@@ -32,7 +39,7 @@ from .registry import register_controller
 from .sliding import factor_gain
 
 DEFAULT_GAMMA = 1.0
-"""Γ (a scalar times the identity) when a run gives none."""
+"""γ of Γ = γ (AᵀA)⁻¹ per link when a run gives none."""
 
 
 def parameters(model: pin.Model) -> np.ndarray:
@@ -45,8 +52,25 @@ def pseudo_inertia(pi_k: np.ndarray) -> np.ndarray:
     return pin.PseudoInertia.FromDynamicParameters(pi_k).toMatrix()
 
 
+def pseudo_inertia_metric() -> np.ndarray:
+    """AᵀA (10×10): ‖J(π_k)‖_F² = π_kᵀ AᵀA π_k for the linear map A: π_k ↦ J(π_k)."""
+    A = np.column_stack([pseudo_inertia(e).ravel() for e in np.eye(10)])
+    return A.T @ A
+
+
+def adaptation_gain(gamma: np.ndarray) -> np.ndarray:
+    """Γ, block diagonal: Γ_k = diag(√γ_k) (AᵀA)⁻¹ diag(√γ_k) for the 10 values γ_k of body k."""
+    P = np.linalg.inv(pseudo_inertia_metric())
+    n = gamma.size
+    Gamma = np.zeros((n, n))
+    for k in range(0, n, 10):
+        r = np.sqrt(gamma[k : k + 10])
+        Gamma[k : k + 10, k : k + 10] = r[:, None] * P * r[None, :]
+    return Gamma
+
+
 class AdaptiveBase(Controller):
-    """Common part: the regressor feedforward Y â and the update â̇ = Γ Yᵀ s."""
+    """Common part: the regressor feedforward Y â and the update â̇ = Γ Yᵀ s (Γ = γ (AᵀA)⁻¹ per link)."""
 
     options = ("kd", "lam", "ordering", "gamma")
 
@@ -59,7 +83,9 @@ class AdaptiveBase(Controller):
             g = np.full(n, float(g))
         if g.shape != (n,) or not np.all(np.isfinite(g)) or np.any(g < 0):
             raise ValueError(f"gamma must be one number >= 0 or {n} (10 per body), got {gamma!r}")
-        self.Gamma = g
+        self.gamma = g
+        self.gamma.flags.writeable = False
+        self.Gamma = adaptation_gain(g)
         self.Gamma.flags.writeable = False
         self.nominal = parameters(model)
         self.nominal.flags.writeable = False
@@ -68,7 +94,7 @@ class AdaptiveBase(Controller):
         self.floor = np.array([min(np.linalg.eigvalsh(J)[0], 1e-6 * np.trace(J)) for J in nominal_J])
 
     def params(self) -> dict[str, Any]:
-        return {**super().params(), "gamma": self.Gamma.tolist() if np.ptp(self.Gamma) else float(self.Gamma[0])}
+        return {**super().params(), "gamma": self.gamma.tolist() if np.ptp(self.gamma) else float(self.gamma[0])}
 
     def initial_state(self) -> np.ndarray:
         return self.nominal.copy()
@@ -90,7 +116,7 @@ class AdaptiveBase(Controller):
         if self.damped:
             tau += self.damping * v
         tau += self.feedback(ws, q, s, x)
-        return tau, self.Gamma * (Y.T @ s)
+        return tau, self.Gamma @ (Y.T @ s)
 
     def feedback(self, ws: Workspace, q: np.ndarray, s: np.ndarray, x: np.ndarray) -> np.ndarray:
         raise NotImplementedError

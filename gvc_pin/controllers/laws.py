@@ -106,6 +106,7 @@ def gvc_pd_law(fac: Factorization, G: np.ndarray, s: np.ndarray, K_D: np.ndarray
 def adaptive_law(Y: np.ndarray, a_hat: np.ndarray, s: np.ndarray, gain: np.ndarray, Gamma: np.ndarray):
     """(τ, â̇) of Slotine and Li's adaptive sliding mode: τ = Y(θ, θ̇, θ̇_r, θ̈_r) â + K s and
     â̇ = Γ Yᵀ s, where Y â = M̂ θ̈_r + Ĉ θ̇_r + Ĝ and ``gain`` is K = K_D (a vector) or, for the
-    GVC variant, the matrix L̂ K_D L̂ᵀ."""
+    GVC variant, the matrix L̂ K_D L̂ᵀ; Γ is a matrix or a diagonal given as a vector."""
     feedback = gain @ s if np.ndim(gain) == 2 else gain * s
-    return Y @ a_hat + feedback, Gamma * (Y.T @ s)
+    rate = Gamma @ (Y.T @ s) if np.ndim(Gamma) == 2 else Gamma * (Y.T @ s)
+    return Y @ a_hat + feedback, rate

@@ -173,8 +173,10 @@ class AdaptiveGVC(AdaptiveBase):
         return ws
 
     def feedback(self, ws: Workspace, q: np.ndarray, s: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """F̂ K_D F̂ᵀ s from the factor of M̂ = M(θ; â) (the estimated model's CRBA)."""
+        """F̂ K_D F̂ᵀ s from the factor of M̂ = M(θ; P(â)) (the estimated model's CRBA), P the
+        projection: the RK4 stages see unprojected estimates, and M̂ needs a physical one."""
         model_hat = ws.extra["model"]
+        x = self.project(x)
         for k in range(1, model_hat.njoints):
             model_hat.inertias[k] = pin.Inertia.FromDynamicParameters(x[10 * (k - 1) : 10 * k])
         return factor_gain(self, ws, q, s, normalized=False, model=model_hat, data=ws.extra["data"])

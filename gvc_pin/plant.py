@@ -81,11 +81,14 @@ def frame_id(model: pin.Model, frame: str | None) -> int:
 
 def with_payload(plant: Plant, mass: float, frame: str | None = None) -> Plant:
     """The plant carrying a point mass ``mass`` kg at the origin of ``frame`` (default the last
-    frame), added to the inertia of the body that frame is attached to."""
+    frame), added to the inertia of the body that frame is attached to. A zero mass leaves the
+    plant as it is (adding it would round the body's centre of mass)."""
     if not (np.isfinite(mass) and mass >= 0):
         raise ValueError(f"payload mass must be a number of kg >= 0, got {mass}")
     model = pin.Model(plant.model)
     fid = frame_id(model, frame)
+    if mass == 0:
+        return plant
     f = model.frames[fid]
     joint = f.parentJoint
     if joint == 0:
@@ -102,9 +105,12 @@ def perturbed(plant: Plant, percent: float, seed: int) -> Plant:
     rigid body: the mass by (1 + δ_m), each coordinate of the centre of mass by (1 + δ_c,i), and
     the central inertia by its principal moments (1 + δ_k) in its principal axes, where a moment
     that would break the triangle inequality is held at the sum of the other two (for a body that
-    satisfies it to begin with: the paper's links 1 and 3 do not, and stay as unphysical as given)."""
+    satisfies it to begin with: the paper's links 1 and 3 do not, and stay as unphysical as given).
+    Zero percent leaves the plant as it is (the eigen-decomposition would round the inertias)."""
     if not (np.isfinite(percent) and 0 <= percent < 100):
         raise ValueError(f"model error must be a percentage in [0, 100), got {percent}")
+    if percent == 0:
+        return plant
     rng = np.random.default_rng(seed)
     model = pin.Model(plant.model)
     p = percent / 100.0

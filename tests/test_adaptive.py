@@ -8,7 +8,7 @@ import pinocchio as pin
 import pytest
 
 from gvc_pin import load_robot, simulate
-from gvc_pin.controllers import make_controller
+from gvc_pin.controllers import laws, make_controller
 from gvc_pin.gvc import ORDERINGS
 from gvc_pin.scenario import default_scenario, paper_scenario, run
 
@@ -103,9 +103,14 @@ def test_regressor_law_is_eq_8_of_the_estimated_model_and_the_update_its_gradien
         tau, rate = c.torque_and_rate(ws, t, q, v, (q_d, v_d, a_d), a_hat)
         expected = ff + gain @ s
         np.testing.assert_allclose(tau, expected, rtol=0, atol=1e-10 * np.abs(expected).max())
-        sY = np.array(
-            [s @ (feedforward(with_parameters(model, a_hat + d), q, v, v_r, a_r) - ff) for d in np.eye(a_hat.size)]
-        )
+        Y = np.column_stack(
+            [feedforward(with_parameters(model, a_hat + d), q, v, v_r, a_r) - ff for d in np.eye(a_hat.size)]
+        )  # the regressor, column by column (the feedforward is linear in the parameters)
+        np.testing.assert_allclose(Y @ a_hat, ff, rtol=0, atol=1e-8 * np.abs(ff).max())
+        sY = s @ Y
+        law_tau, law_rate = laws.adaptive_law(Y, a_hat, s, gain if name != "adaptive" else K_D, c.Gamma)
+        np.testing.assert_allclose(law_tau, expected, rtol=0, atol=1e-8 * np.abs(expected).max())
+        np.testing.assert_allclose(law_rate, rate, rtol=0, atol=1e-8 * np.abs(rate).max())
         blocks = np.concatenate([metric @ rate[i : i + 10] for i in range(0, rate.size, 10)]) / gamma
         np.testing.assert_allclose(blocks, sY, rtol=0, atol=1e-8 * np.abs(sY).max())
 

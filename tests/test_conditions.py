@@ -73,7 +73,7 @@ def test_torque_limits_far_above_the_torques_change_nothing(yasukawa):
     nominal = run(yasukawa, _short(), NAMES)
     limited = run(yasukawa, _short(torque_limit=1e6), NAMES)
     _assert_runs_equal(limited, nominal)
-    assert all(r.limited for r in limited.values())
+    assert all(r.params["torque_limit"] == [1e6] * 3 and not r.limited for r in limited.values())  # never reached
 
 
 @pytest.mark.parametrize("arm, frame", [("yasukawa", None), ("yasukawa", "link3"), ("ur5", None)])

@@ -25,6 +25,16 @@ from .trajectory import Quintic
 
 __version__ = "0.2.0"
 
+
+def __getattr__(name: str):
+    """``gvc_pin.plots`` and ``gvc_pin.view`` on first use (matplotlib and meshcat take a while to import)."""
+    if name in ("plots", "view", "study", "bench"):
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'gvc_pin' has no attribute {name!r}")
+
+
 __all__ = [
     "GVC",
     "NQV",

@@ -806,8 +806,7 @@ def write_outputs(args, argv, robot, scenario, results, summary, bar) -> list[Pa
             from .plots import save_figures  # matplotlib is imported only when figures are made
 
             conditions = scenario.describe_conditions()
-            label = robot.name + (f"; {conditions}" if conditions else "")
-            files += save_figures(results, tmp, args.format, t_f=scenario.t_f, label=label)
+            files += save_figures(results, tmp, args.format, t_f=scenario.t_f, label=robot.name, conditions=conditions)
         if args.html:
             bar.stage("writing 3-D page", 0.8)
             from .view import write_html

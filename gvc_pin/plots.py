@@ -566,6 +566,8 @@ def figures(
     :func:`comparison` of every controller."""
     if not results:
         raise ValueError("no results to plot; run at least one controller")
+    if label is None:  # the robot's name, also for results read back from files
+        label = next((r.robot for r in results.values() if getattr(r, "robot", "")), None)
     classical_name, gvc_name = PAPER_CONTROLLERS  # the paper's pair: (classical law eq. 8, GVC law eq. 10)
     out = {}
     if classical_name in results and gvc_name in results:

@@ -404,17 +404,20 @@ def run(
     conditions = scenario.conditions(robot.model)
     results = {}
     for name, controller in controllers_of(robot.model, scenario, tuple(controllers)).items():
-        results[name] = simulate(
-            plant,
-            controller,
-            q0,
-            v0,
-            scenario.duration,
-            scenario.dt,
-            progress=None if progress is None else progress(name),
-            conditions=conditions,
-            record_every=scenario.recording(),
-            max_steps=scenario.max_steps,
-            on_divergence=on_divergence,
+        results[name] = replace(
+            simulate(
+                plant,
+                controller,
+                q0,
+                v0,
+                scenario.duration,
+                scenario.dt,
+                progress=None if progress is None else progress(name),
+                conditions=conditions,
+                record_every=scenario.recording(),
+                max_steps=scenario.max_steps,
+                on_divergence=on_divergence,
+            ),
+            robot=robot.name,
         )
     return results

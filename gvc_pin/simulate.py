@@ -102,6 +102,7 @@ class SimulationResult:
     tau_cmd: np.ndarray | None = None
     recorded: Mapping[str, Recorded] = field(default_factory=dict)
     label: str = ""
+    robot: str = ""
     joint_names: tuple[str, ...] = ()
     params: Mapping[str, Any] = field(default_factory=dict)
     dt: float = 0.0
@@ -163,6 +164,7 @@ class SimulationResult:
         return {
             "controller": self.controller,
             "label": self.label,
+            "robot": self.robot,
             "joint_names": list(self.joint_names),
             "dt": self.dt,
             "sampled": self.sampled,
@@ -246,6 +248,7 @@ def read_csv(path: str | Path, model: pin.Model | None = None) -> SimulationResu
             kinetic_energy=col["kinetic_energy"],
             recorded=recorded,
             label=str(meta.get("label") or ""),
+            robot=str(meta.get("robot") or ""),
             params=dict(meta.get("params") or {}),
             joint_names=tuple(meta.get("joint_names") or ()),
             dt=float(meta.get("dt") or 0.0),

@@ -1,8 +1,9 @@
-"""3-D view of a run: a meshcat live view and a self-contained HTML replay of both controllers.
+"""3-D view of a run: a meshcat live view and a self-contained HTML replay of every controller.
 
 The last module of the data flow robot -> ... -> result -> view: it reads a :class:`~gvc_pin.robot.Robot`
-(model and visual geometry) and :class:`~gvc_pin.simulate.SimulationResult` rows (``t``, ``q``,
-``q_des``) and never calls the simulator.
+(model and visual geometry), :class:`~gvc_pin.simulate.SimulationResult` rows (``t``, ``q``, ``q_des``)
+and each controller's label and colour (:func:`gvc_pin.controllers.style`); it never calls the simulator
+and names no controller.
 
 The scene, one meshcat tree for both the live view and the HTML page::
 
@@ -10,25 +11,32 @@ The scene, one meshcat tree for both the live view and the HTML page::
     /meshcat/robots/<controller>/desired       a translucent ghost at θ_d
     /meshcat/robots/<controller>/paths/actual  the end-effector path of the run
     /meshcat/robots/<controller>/paths/desired the end-effector path of θ_d
-    /meshcat/robots/<controller>/label         the controller's name
+    /meshcat/robots/<controller>/label         the controller's label
 
-with one copy per controller, side by side along the y axis (classical on the left).
+with one copy per controller, side by side along the y axis in run order (the first on the left), the
+whole scene centred on the world origin, where the camera looks.
 """
 
 from __future__ import annotations
 
 import base64
 import contextlib
-import io
+import hashlib
+import re
+import shutil
 import signal
+import subprocess
 import sys
+import tempfile
 import time
 import warnings
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
+from html import escape
 from pathlib import Path
 from typing import Any, ClassVar, TextIO
 
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -38,14 +46,13 @@ with warnings.catch_warnings():  # meshcat 0.3 imports pyzmq's deprecated zmq.ev
     import meshcat.animation
     import meshcat.geometry as mg
     import umsgpack
+    from meshcat.visualizer import ViewerWindow
     from pinocchio.visualize import MeshcatVisualizer
 
+from .controllers import style
 from .robot import Robot
 from .simulate import SimulationResult
 
-COLORS: dict[str, tuple[float, float, float]] = {"classical": (0.85, 0.33, 0.10), "gvc": (0.00, 0.45, 0.74)}
-"""Colour of each controller's arm and path (RGB in [0, 1])."""
-LABELS: dict[str, str] = {"classical": "Classical (CL)", "gvc": "GVC"}
 DESIRED_COLOR = (0.35, 0.35, 0.40)
 """Colour of the desired end-effector path; the ghost is a lighter shade of it."""
 GHOST_RGBA = (0.50, 0.53, 0.60, 0.40)
@@ -53,8 +60,35 @@ FPS = 50.0
 """Target frame rate of the replay (the exact rate divides the simulation's)."""
 MAX_PATH_POINTS = 2000
 """Paths of longer runs use every k-th recorded row (the page stays small)."""
+EXTENT_ROWS = 100
+"""At most this many rows of each run are posed to find the box the arms sweep."""
+FOV = 40.0
+"""Vertical field of view of the camera (degrees)."""
+ASPECT = 16 / 9
+"""Window shape the camera frames the scene for (width / height)."""
+ELEVATION = float(np.arctan(0.5))
+"""The camera looks from +x, this far (about 27°) above the horizon."""
 VIEWER_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
 """The meshcat viewer (three.js and all) that meshcat ships; inlined into the HTML page."""
+
+
+def rgb(color: str) -> tuple[float, float, float]:
+    """``"#d95319"`` as (r, g, b) in [0, 1]."""
+    match = re.fullmatch(r"#?([0-9a-fA-F]{2})([0-9a-fA-F]{2})([0-9a-fA-F]{2})", color.strip())
+    if match is None:
+        raise ValueError(f"color must be a hex colour like '#d95319', got {color!r}")
+    r, g, b = (int(h, 16) / 255 for h in match.groups())
+    return r, g, b
+
+
+def human_size(n_bytes: int) -> str:
+    """A file size for people: ``"812 B"``, ``"3.4 kB"``, ``"12.3 MB"`` (powers of 1000)."""
+    size = float(n_bytes)
+    for unit in ("B", "kB", "MB", "GB"):
+        if size < 999.95 or unit == "GB":
+            return f"{size:.0f} {unit}" if unit == "B" else f"{size:.1f} {unit}"
+        size /= 1000
+    raise AssertionError  # pragma: no cover
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -125,12 +159,76 @@ def tube(points: np.ndarray, radius: float, sides: int = 8) -> tuple[np.ndarray,
     return vertices, faces
 
 
+def skeleton(model: pin.Model, radius: float | None = None) -> pin.GeometryModel:
+    """Stand-in visuals for a robot without ``<visual>`` elements, drawn from its kinematics: a
+    cylinder along each link, from its parent joint's origin to its joint's origin (and from the last
+    joint to the end-effector frame), and a sphere on each joint. ``radius`` (of the cylinders; the
+    spheres are 1.6 times as large) defaults to 2.5 % of the summed link lengths."""
+    links = [(int(model.parents[j]), model.jointPlacements[j].translation.copy()) for j in range(1, model.njoints)]
+    tool = model.frames[end_effector_frame(model)]
+    links.append((int(tool.parentJoint), tool.placement.translation.copy()))
+    links = [(parent, t) for parent, t in links if np.linalg.norm(t) > 1e-9]
+    if radius is None:
+        total = sum(float(np.linalg.norm(t)) for _, t in links)
+        radius = 0.025 * total if total > 0 else 0.02
+    geometry = pin.GeometryModel()
+    z = np.array([0.0, 0.0, 1.0])
+    for i, (parent, t) in enumerate(links):
+        length = float(np.linalg.norm(t))
+        R = pin.Quaternion.FromTwoVectors(z, t / length).matrix()  # the cylinder's axis (z) along the link
+        obj = pin.GeometryObject(f"link_{i}", parent, pin.SE3(R, t / 2), coal.Cylinder(radius, length))
+        geometry.addGeometryObject(obj)
+    for j in range(1, model.njoints):
+        obj = pin.GeometryObject(f"joint_{j}", j, pin.SE3.Identity(), coal.Sphere(1.6 * radius))
+        geometry.addGeometryObject(obj)
+    return geometry
+
+
+def visual_points(model: pin.Model, visual: pin.GeometryModel, q_rows: np.ndarray) -> np.ndarray:
+    """World points that bound the robot at each row of ``q_rows``: every frame's origin and the 8 corners
+    of every visual's box (its geometry's local bounding box, or its origin when it has none)."""
+    corners = []
+    for obj in visual.geometryObjects:
+        try:
+            obj.geometry.computeLocalAABB()
+            lo, hi = np.asarray(obj.geometry.aabb_local.min_), np.asarray(obj.geometry.aabb_local.max_)
+        except Exception:  # no geometry to measure: its origin stands for it
+            lo = hi = np.zeros(3)
+        corners.append(np.array([[(hi if (k >> a) & 1 else lo)[a] for a in range(3)] for k in range(8)]))
+    data, geometry_data = model.createData(), visual.createData()
+    out = []
+    for q in q_rows:
+        pin.framesForwardKinematics(model, data, q)
+        pin.updateGeometryPlacements(model, data, visual, geometry_data)
+        out.extend(f.translation for f in data.oMf)
+        for M, c in zip(geometry_data.oMg, corners, strict=True):
+            out.extend(c @ M.rotation.T + M.translation)
+    return np.array(out).reshape(-1, 3)
+
+
+def camera_distance(points: np.ndarray, direction: np.ndarray, fov: float = FOV, aspect: float = ASPECT) -> float:
+    """Distance from the origin, along the unit vector ``direction``, of a camera that looks at the
+    origin (world z up) and sees every point within its vertical ``fov`` (degrees) and ``aspect``."""
+    d = np.asarray(direction, dtype=float)
+    right = np.cross(-d, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, -d)
+    tan_v = np.tan(np.radians(fov) / 2)
+    p = np.asarray(points, dtype=float)
+    # a point at depth D - p·d is seen when its offsets from the view axis are at most depth · tan
+    need = p @ d + np.maximum(np.abs(p @ right) / (tan_v * aspect), np.abs(p @ up) / tan_v)
+    return float(need.max())
+
+
 # ---------------------------------------------------------------------------------------------------
 # meshcat objects that the Python package does not have but its viewer draws
 
+TEXT_BAND = (84, 148)
+"""Rows (of 256, from the top) of the viewer's text canvas that hold the text: a label shows only them."""
+
 
 class _TextTexture(mg.Texture):
-    """The viewer's ``_text`` texture: ``text`` drawn on a 256 x 256 canvas."""
+    """The viewer's ``_text`` texture: ``text`` drawn on a 256 x 256 canvas, centred on row 128."""
 
     def __init__(self, text: str, font_size: int = 44, font_face: str = "sans-serif"):
         super().__init__()
@@ -146,17 +244,32 @@ class _TextTexture(mg.Texture):
         }
 
 
-class _Plane(mg.Geometry):
+class _Strip(mg.Geometry):
+    """A ``width`` x ``height`` rectangle in its x-y plane, centred on its origin, textured with the
+    :data:`TEXT_BAND` rows of a text canvas (so the text keeps its shape for height = width / 4)."""
+
     def __init__(self, width: float, height: float):
         super().__init__()
         self.width, self.height = width, height
 
     def lower(self, object_data: Any) -> dict:
-        return {"uuid": self.uuid, "type": "PlaneGeometry", "width": self.width, "height": self.height}
+        w, h = self.width / 2, self.height / 2
+        top, bottom = (1 - TEXT_BAND[0] / 256, 1 - TEXT_BAND[1] / 256)  # texture v runs bottom-up
+        position = np.array([[-w, -h, 0], [w, -h, 0], [w, h, 0], [-w, h, 0]], dtype=np.float32)
+        uv = np.array([[0, bottom], [1, bottom], [1, top], [0, top]], dtype=np.float32)
+        faces = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.uint32)
+        return {
+            "uuid": self.uuid,
+            "type": "BufferGeometry",
+            "data": {
+                "attributes": {"position": mg.pack_numpy_array(position.T), "uv": mg.pack_numpy_array(uv.T)},
+                "index": mg.pack_numpy_array(faces.T),
+            },
+        }
 
 
-def _hex(rgb: tuple[float, ...]) -> int:
-    r, g, b = (round(255 * min(max(float(c), 0.0), 1.0)) for c in rgb[:3])
+def _hex(colour: tuple[float, ...]) -> int:
+    r, g, b = (round(255 * min(max(float(c), 0.0), 1.0)) for c in colour[:3])
     return (r << 16) + (g << 8) + b
 
 
@@ -199,69 +312,84 @@ class _Copy:
     q_des: np.ndarray
 
 
-def _extent(model: pin.Model, q_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Bounding box of every frame's origin over the rows."""
-    data = model.createData()
-    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
-    for q in q_rows:
-        pin.framesForwardKinematics(model, data, q)
-        pts = np.array([f.translation for f in data.oMf])
-        lo, hi = np.minimum(lo, pts.min(axis=0)), np.maximum(hi, pts.max(axis=0))
-    return lo, hi
+def visual_model(robot: Robot) -> pin.GeometryModel:
+    """The robot's visuals, or (with a warning) its :func:`skeleton` when it has none."""
+    if robot.visual_model is not None and robot.visual_model.ngeoms > 0:
+        return robot.visual_model
+    warnings.warn(
+        f"robot {robot.name} has no <visual> geometry; the 3-D view draws its links as cylinders between joint origins",
+        UserWarning,
+        stacklevel=3,
+    )
+    return skeleton(robot.model)
+
+
+def _sample(rows: np.ndarray, at_most: int) -> np.ndarray:
+    return rows if len(rows) <= at_most else rows[np.unique(np.linspace(0, len(rows) - 1, at_most).round().astype(int))]
 
 
 class Scene:
-    """Both controllers' runs side by side in one meshcat viewer (live or recording).
+    """Every controller's run side by side in one meshcat viewer (live or recording).
 
     ``viewer`` is a ``meshcat.Visualizer``; :meth:`show` puts every copy at row ``k`` of its
-    result (the arm at θ, its ghost at θ_d). ``offsets`` holds each copy's base position.
+    result (the arm at θ, its ghost at θ_d). ``offsets`` holds each copy's base position, ``labels``
+    each label's centre (world) and size, ``bounds`` the box of everything drawn (centred on the
+    origin) and ``camera`` the camera's world position (it looks at the origin).
     """
 
     def __init__(self, viewer: meshcat.Visualizer, robot: Robot, results: Mapping[str, SimulationResult]):
         if not results:
-            raise ValueError("no result to show")
+            raise ValueError("results is empty; give at least one controller's SimulationResult")
         self.viewer, self.robot = viewer, robot
         self.results = dict(results)
-        first = next(iter(self.results.values()))
-        self.t = first.t
+        self.styles = {name: style(name, i) for i, name in enumerate(self.results)}
+        self.visual = visual_model(robot)
+        self.t = max((r.t for r in self.results.values()), key=len)
         model = robot.model
-        rows = replay_rows(self.t)
-        lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
-        for r in self.results.values():
-            for q_rows in (r.q[rows], r.q_des[rows]):
-                a, b = _extent(model, q_rows)
-                lo, hi = np.minimum(lo, a), np.maximum(hi, b)
-        self.reach = float(max(np.max(np.abs(np.r_[lo, hi])), 0.1))
+
+        # the box one arm sweeps (its meshes and both motions), in its own base frame
+        points = [
+            visual_points(model, self.visual, q_rows[_sample(replay_rows(r.t), EXTENT_ROWS)])
+            for r in self.results.values()
+            for q_rows in (r.q, r.q_des)
+        ]
+        arm_lo, arm_hi = np.min([p.min(axis=0) for p in points], axis=0), np.max([p.max(axis=0) for p in points], 0)
+        self.reach = float(max(np.max(np.abs(np.r_[arm_lo, arm_hi])), 0.1))
         pad = 0.15 * self.reach
-        lo, hi = lo - pad, hi + pad
-        width = hi[1] - lo[1]
+        spacing = float(arm_hi[1] - arm_lo[1]) + 2 * pad
+
+        # labels above the arms, never wider than the gap between two arms' centres
+        width = min(0.9 * spacing, 0.7 * self.reach)
+        label_z = float(arm_hi[2]) + 0.05 * self.reach + width / 8
         n = len(self.results)
-        self.offsets = {
-            name: np.array([0.0, (i - (n - 1) / 2) * width - (lo[1] + hi[1]) / 2, 0.0])
-            for i, name in enumerate(self.results)
-        }
-        self.bounds = (
-            lo + min(o[1] for o in self.offsets.values()) * np.array([0, 1, 0]),
-            hi + max(o[1] for o in self.offsets.values()) * np.array([0, 1, 0]),
-        )
+        ys = [(i - (n - 1) / 2) * spacing - (arm_lo[1] + arm_hi[1]) / 2 for i in range(n)]
+        lo = np.array([arm_lo[0], min(ys) + arm_lo[1], arm_lo[2]])
+        hi = np.array([arm_hi[0], max(ys) + arm_hi[1], label_z + width / 8])
+        lo[1], hi[1] = min(lo[1], ys[0] - width / 2), max(hi[1], ys[-1] + width / 2)
+        centre = (lo + hi) / 2
+        self.offsets = {name: np.array([0.0, y, 0.0]) - centre for name, y in zip(self.results, ys, strict=True)}
+        self.labels = {name: (np.array([0.0, 0.0, label_z]) + o, width, width / 4) for name, o in self.offsets.items()}
+        self.bounds = (lo - centre, hi - centre)
+        self.floor = self.bounds[0][2]
+
         self.copies = [self._add_copy(name, r) for name, r in self.results.items()]
         self._set_stage()
         self.show(0)
 
     # -- building
     def _add_copy(self, name: str, result: SimulationResult) -> _Copy:
-        robot, model = self.robot, self.robot.model
+        model = self.robot.model
         root = f"robots/{name}"
-        rgb = np.array(COLORS.get(name, (0.5, 0.5, 0.5)))
+        colour = np.array(rgb(self.styles[name].color))
 
         def arm_colour(obj: pin.GeometryObject) -> tuple[float, ...]:
             shade = 1.0 if obj.parentJoint % 2 else 0.75  # alternate links a little darker
-            return (*(rgb * shade), 1.0)
+            return (*(colour * shade), 1.0)
 
-        arm = _Visualizer(model, None, _recoloured(robot.visual_model, arm_colour))
+        arm = _Visualizer(model, None, _recoloured(self.visual, arm_colour))
         arm.initViewer(viewer=self.viewer)
         arm.loadViewerModel(rootNodeName=f"{root}/arm")
-        ghost_model = _recoloured(robot.visual_model, lambda _: GHOST_RGBA)
+        ghost_model = _recoloured(self.visual, lambda _: GHOST_RGBA)
         for obj in [o for o in ghost_model.geometryObjects if o.parentJoint == 0]:
             ghost_model.removeGeometryObject(obj.name)  # the fixed base: where the arm's is
         for obj in ghost_model.geometryObjects:
@@ -273,59 +401,61 @@ class Scene:
         radius = 0.006 * self.reach
         n = len(result.t)
         rows = np.unique(np.r_[np.arange(0, n, max(1, n // MAX_PATH_POINTS)), n - 1])
-        for path_name, q_rows, colour in (("actual", result.q, rgb), ("desired", result.q_des, DESIRED_COLOR)):
+        for path_name, q_rows, path_colour in (("actual", result.q, colour), ("desired", result.q_des, DESIRED_COLOR)):
             vertices, faces = tube(frame_path(model, q_rows[rows]), radius)
             self.viewer[f"{root}/paths/{path_name}"].set_object(
-                mg.TriangularMeshGeometry(vertices, faces), mg.MeshBasicMaterial(color=_hex(colour))
+                mg.TriangularMeshGeometry(vertices, faces), mg.MeshBasicMaterial(color=_hex(path_colour))
             )
 
-        size = 0.7 * self.reach
+        centre, width, height = self.labels[name]
         self.viewer[f"{root}/label"].set_object(
-            _Plane(size, size),
-            mg.MeshBasicMaterial(map=_TextTexture(LABELS.get(name, name)), transparent=True),
+            _Strip(width, height),
+            mg.MeshBasicMaterial(map=_TextTexture(self.styles[name].label), transparent=True, depthWrite=False),
         )
-        # the plane's x (text right) along +y, its y (text up) along +z: it faces a camera on +x
+        # the strip's x (text right) along +y, its y (text up) along +z: it faces a camera on +x
         label = np.eye(4)
         label[:3, :3] = [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
-        label[:3, 3] = [0.0, 0.0, self.bounds[1][2] + 0.05 * self.reach]
+        label[:3, 3] = centre - self.offsets[name]
         self.viewer[f"{root}/label"].set_transform(label)
         self.viewer[root].set_transform(pin.SE3(np.eye(3), self.offsets[name]).homogeneous)
         return _Copy(arm, ghost, result.q, result.q_des)
 
     def _set_stage(self) -> None:
-        """A light background, the grid under the lowest point, no world axes (no robot stands at the
-        origin) and a 40° camera on +x, a little above, that frames every copy in a 16:9 window."""
+        """A light background, a floor grid under the lowest point, no world axes (no robot stands at the
+        origin) and a 40° camera on +x, a little above, that frames the whole box in a 16:9 window."""
         viewer = self.viewer
         viewer["/Background"].set_property("top_color", [0.96, 0.96, 0.98])
         viewer["/Background"].set_property("bottom_color", [0.78, 0.80, 0.85])
         viewer["/Axes"].set_property("visible", False)
         lo, hi = self.bounds
         viewer["/Grid"].set_property("visible", False)  # 20 m wide: a floor under the scene instead
+        floor_lo = np.array([lo[0], lo[1], self.floor])
         viewer["floor"].set_object(
-            mg.LineSegments(mg.PointsGeometry(floor_grid(lo, hi, self.reach).T), mg.LineBasicMaterial(color=0x9A9AA5))
+            mg.LineSegments(
+                mg.PointsGeometry(floor_grid(floor_lo, hi, self.reach).T), mg.LineBasicMaterial(color=0x9A9AA5)
+            )
         )
-        target = np.eye(4)
-        target[:3, 3] = (lo + hi) / 2
-        viewer["/Cameras/default"].set_transform(target)
-        fov = 40.0
-        viewer["/Cameras/default/rotated"].set_object(mg.PerspectiveCamera(fov=fov, near=0.01, far=100))
-        # fit the box's width (16:9 window) and its height seen from ~27° above, both at its near face
-        elevation = np.arctan(0.5)
-        extent = hi - lo
-        half_width = extent[1] / 2
-        half_height = (extent[2] * np.cos(elevation) + extent[0] * np.sin(elevation)) / 2
-        tan_v = np.tan(np.radians(fov / 2))
-        distance = max(half_width / (tan_v * 16 / 9), half_height / tan_v) + extent[0] / 2
-        eye = distance * np.array([np.cos(elevation), 0.0, np.sin(elevation)])
+        # the orbit controls turn about the world origin and the camera looks at it: the scene is centred
+        viewer["/Cameras/default"].set_transform(np.eye(4))
+        corners = np.array([[(hi if (k >> a) & 1 else lo)[a] for a in range(3)] for k in range(8)])
+        direction = np.array([np.cos(ELEVATION), 0.0, np.sin(ELEVATION)])
+        distance = 1.05 * camera_distance(corners, direction, FOV * 0.95)  # a margin round the box
+        self.camera = distance * direction
+        viewer["/Cameras/default/rotated"].set_object(
+            mg.PerspectiveCamera(fov=FOV, near=0.01, far=max(100.0, 10 * distance))
+        )
         # the camera node is y-up: world (x, y, z) is (x, z, -y) there
+        eye = self.camera
         viewer["/Cameras/default/rotated/<object>"].set_property("position", [eye[0], eye[2], -eye[1]])
 
     # -- playing
     def show(self, k: int) -> None:
-        """Every arm at row ``k`` of its result, every ghost at θ_d of row ``k``."""
+        """Every arm at row ``k`` of its result, every ghost at θ_d of row ``k`` (a shorter run, one that
+        stopped early, holds its last row)."""
         for c in self.copies:
-            c.arm.display(c.q[k])
-            c.ghost.display(c.q_des[k])
+            row = min(k, len(c.q) - 1)
+            c.arm.display(c.q[row])
+            c.ghost.display(c.q_des[row])
 
     def animation(self, fps: float = FPS) -> meshcat.animation.Animation:
         """A meshcat animation of the rows :func:`replay_rows` picks.
@@ -354,17 +484,69 @@ class Scene:
 
 
 # ---------------------------------------------------------------------------------------------------
+# The pages: the legend and title both show
+
+
+_OVERLAY_CSS = """\
+body { margin: 0; }
+#meshcat-pane { width: 100vw; height: 100vh; overflow: hidden; }
+#title { position: absolute; left: 12px; top: 10px; font: bold 16px sans-serif; color: #222;
+  background: rgba(255, 255, 255, 0.75); padding: 4px 10px; border-radius: 4px; max-width: 70vw; }
+#legend { position: absolute; left: 12px; bottom: 10px; font: 14px sans-serif; color: #222;
+  background: rgba(255, 255, 255, 0.75); padding: 6px 10px; border-radius: 4px; }
+#legend span { display: inline-block; width: 22px; height: 4px; margin: 0 4px 3px 10px; }
+"""
+
+
+def _legend(scene: Scene) -> str:
+    items = [f'<span style="background:{escape(s.color)}"></span>{escape(s.label)}' for s in scene.styles.values()]
+    items.append(f'<span style="background:#{_hex(DESIRED_COLOR):06x}"></span>desired (ghost and path)')
+    return "end-effector paths:" + "".join(items)
+
+
+def _heading(scene: Scene, title: str | None) -> str:
+    if title:
+        return title
+    return f"{scene.robot.name}: {' vs '.join(s.label for s in scene.styles.values())}"
+
+
+def _overlay(scene: Scene, title: str | None) -> str:
+    """The title (top left) and legend (bottom left) over the 3-D pane, as HTML."""
+    return f'<div id="title">{escape(_heading(scene, title))}</div>\n<div id="legend">{_legend(scene)}</div>'
+
+
+# ---------------------------------------------------------------------------------------------------
 # The self-contained HTML page
 
 
 class _RecordingWindow:
-    """A meshcat window without a server: it keeps the packed commands, in order."""
+    """A meshcat window without a server: it keeps the packed commands, in order, with each mesh
+    file's data in the first object that uses it only. The others get an empty geometry and a
+    ``(path, source path)`` pair in ``shared``; the page gives them the source's geometry."""
 
     def __init__(self) -> None:
         self.commands: list[bytes] = []
+        self.shared: list[tuple[str, str]] = []
+        self._first: dict[str, str] = {}  # mesh data digest -> path of the object that carries it
 
     def send(self, command: Any) -> None:
-        self.commands.append(umsgpack.packb(command.lower()))
+        data = command.lower()
+        if data["type"] == "set_object":
+            self._share(data)
+        self.commands.append(umsgpack.packb(data))
+
+    def _share(self, data: dict) -> None:
+        geometries = data["object"].get("geometries", [])
+        if len(geometries) != 1 or geometries[0].get("type") not in ("_meshfile", "_meshfile_geometry"):
+            return
+        mesh = geometries[0]
+        payload = mesh["data"]
+        payload = payload.encode("utf-8") if isinstance(payload, str) else bytes(getattr(payload, "data", payload))
+        digest = hashlib.sha256(mesh["format"].encode("ascii") + b"\0" + payload).hexdigest()
+        source = self._first.setdefault(digest, data["path"])
+        if source != data["path"]:
+            geometries[0] = {"uuid": mesh["uuid"], "type": "BufferGeometry", "data": {"attributes": {}}}
+            self.shared.append((data["path"], source))
 
 
 _PAGE = """<!DOCTYPE html>
@@ -375,16 +557,11 @@ _PAGE = """<!DOCTYPE html>
 style-src 'unsafe-inline'; img-src data: blob:; connect-src data: blob:; worker-src blob:">
 <title>{title}</title>
 <style>
-body {{ margin: 0; }}
-#meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
-#legend {{ position: absolute; left: 12px; bottom: 10px; font: 14px sans-serif; color: #222;
-  background: rgba(255, 255, 255, 0.75); padding: 6px 10px; border-radius: 4px; }}
-#legend span {{ display: inline-block; width: 22px; height: 4px; margin: 0 4px 3px 10px; }}
-</style>
+{css}</style>
 </head>
 <body>
 <div id="meshcat-pane"></div>
-<div id="legend">{legend}</div>
+{overlay}
 <script>
 {viewer_js}
 </script>
@@ -396,6 +573,17 @@ var commands = [
 for (const c of commands) {{
   viewer.handle_command_bytearray(Uint8Array.from(atob(c), (ch) => ch.charCodeAt(0)));
 }}
+// each mesh file is in the page once: the other objects made of it take the first one's geometry
+var shared = {shared};
+function node(path) {{
+  return viewer.scene_tree.find(path.split("/").filter((x) => x.length > 0).concat(["<object>"])).object;
+}}
+for (const [path, source] of shared) {{
+  const object = node(path);
+  object.geometry.dispose();
+  object.geometry = node(source).geometry;
+}}
+viewer.set_dirty();
 // animation.html#t=0.5 opens paused at t = 0.5 s
 var match = /[#&]t=([0-9.]+)/.exec(window.location.hash);
 if (match) {{
@@ -409,16 +597,9 @@ if (match) {{
 """
 
 
-def _legend(names: list[str]) -> str:
-    items = [
-        f'<span style="background:#{_hex(COLORS.get(n, (0.5, 0.5, 0.5))):06x}"></span>{LABELS.get(n, n)}' for n in names
-    ]
-    items.append(f'<span style="background:#{_hex(DESIRED_COLOR):06x}"></span>desired (ghost and path)')
-    return "end-effector paths:" + "".join(items)
-
-
-def html(robot: Robot, results: Mapping[str, SimulationResult], fps: float = FPS) -> str:
-    """A self-contained meshcat page replaying ``results`` (viewer JavaScript inlined, no network)."""
+def html(robot: Robot, results: Mapping[str, SimulationResult], fps: float = FPS, title: str | None = None) -> str:
+    """A self-contained meshcat page replaying ``results`` (viewer JavaScript inlined, no network), with
+    ``title`` (e.g. the run's conditions; default: the robot and the controllers) and a legend."""
     window = _RecordingWindow()
     viewer = meshcat.Visualizer(window=window)
     scene = Scene(viewer, robot, results)
@@ -426,23 +607,126 @@ def html(robot: Robot, results: Mapping[str, SimulationResult], fps: float = FPS
     viewer.set_animation(anim, play=True, repetitions=1_000_000)
     viewer_js = VIEWER_JS.read_text(encoding="utf-8").replace("</script", "<\\/script")
     commands = ",\n".join(f'"{base64.b64encode(c).decode("ascii")}"' for c in window.commands)
+    shared = "[" + ",\n".join(f"[{_js_string(p)}, {_js_string(s)}]" for p, s in window.shared) + "]"
     return _PAGE.format(
-        title=f"gvc-pin: {robot.name}, {' vs '.join(LABELS.get(n, n) for n in results)}",
-        legend=_legend(list(results)),
+        title=escape(f"gvc-pin: {_heading(scene, title)}"),
+        css=_OVERLAY_CSS,
+        overlay=_overlay(scene, title),
         viewer_js=viewer_js,
         commands=commands,
+        shared=shared,
     )
 
 
-def write_html(robot: Robot, results: Mapping[str, SimulationResult], path: str | Path, fps: float = FPS) -> Path:
-    """Write :func:`html` to ``path`` (e.g. ``results/animation.html``)."""
+def _js_string(text: str) -> str:
+    """``text`` as a JavaScript string literal that is safe inside a <script> element."""
+    body = text.replace("\\", "\\\\").replace('"', '\\"').replace("<", "\\x3c").replace("\n", "\\n")
+    return f'"{body}"'
+
+
+def write_html(
+    robot: Robot,
+    results: Mapping[str, SimulationResult],
+    path: str | Path,
+    fps: float = FPS,
+    title: str | None = None,
+) -> Path:
+    """Write :func:`html` to ``path`` (e.g. ``results/animation.html``); ``human_size(path.stat().st_size)``
+    tells its size."""
     path = Path(path)
-    path.write_text(html(robot, results, fps), encoding="utf-8")
+    path.write_text(html(robot, results, fps, title), encoding="utf-8")
     return path
 
 
 # ---------------------------------------------------------------------------------------------------
 # The live view
+
+_SERVER = """\
+import sys
+import tornado.websocket
+import meshcat.servers.zmqserver as z
+
+z.VIEWER_ROOT = sys.argv.pop(1)  # our page (legend and title) beside meshcat's viewer
+
+
+def forward_to_websockets(self, frames):  # a tab closing meanwhile must not leave the client unanswered
+    for websocket in list(self.websocket_pool):
+        try:
+            websocket.write_message(frames[2], binary=True)
+        except tornado.websocket.WebSocketClosedError:
+            pass
+
+
+z.ZMQWebSocketBridge.forward_to_websockets = forward_to_websockets
+z.main()
+"""
+"""The meshcat server (meshcat.servers.zmqserver) serving the folder given as its argument."""
+
+_LIVE_PAGE = """<!DOCTYPE html>
+<html>
+<head>
+<meta charset="utf-8">
+<title>{title}</title>
+<style>
+{css}</style>
+</head>
+<body>
+<div id="meshcat-pane"></div>
+{overlay}
+<script type="text/javascript" src="main.min.js"></script>
+<script>
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+try {{
+  viewer.connect();
+}} catch (e) {{
+  console.info("Not connected to the MeshCat websocket server: ", e);
+}}
+</script>
+</body>
+</html>
+"""
+
+
+class _ServerWindow(ViewerWindow):
+    """A meshcat window on a server of our own: meshcat's server serving ``root`` (the live page and
+    meshcat's viewer), its output written to ``log`` (never a pipe nobody reads, which fills up and
+    stops the server when browsers come and go)."""
+
+    def __init__(self, root: Path, log: Path, timeout: float = 60.0):
+        self.log = log
+        with open(log, "wb") as out:
+            self.server_proc = subprocess.Popen(
+                [sys.executable, "-u", "-c", _SERVER, str(root)],
+                stdin=subprocess.DEVNULL,
+                stdout=out,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,  # a Ctrl-C reaches us, and we stop the server
+            )
+        try:
+            self.zmq_url, self.web_url = _server_urls(self.server_proc, log, timeout)
+            self.connect_zmq()
+        except BaseException:  # a Ctrl-C while it starts too
+            self.server_proc.kill()
+            self.server_proc.wait()
+            raise
+
+
+def _server_urls(proc: subprocess.Popen, log: Path, timeout: float) -> tuple[str, str]:
+    """The zmq and web URLs a starting meshcat server writes to its log."""
+    deadline = time.monotonic() + timeout
+    while True:
+        text = log.read_text(encoding="utf-8", errors="replace")
+        zmq_url = re.search(r"^zmq_url=(\S+)$", text, re.M)
+        web_url = re.search(r"^web_url=(\S+)$", text, re.M)
+        if zmq_url and web_url:
+            return zmq_url.group(1), web_url.group(1)
+        if proc.poll() is not None or time.monotonic() > deadline:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+            tail = text.strip().splitlines()[-1:] or ["no output"]
+            raise RuntimeError(f"the meshcat server did not start (exit code {proc.poll()}): {tail[0]}; see {log}")
+        time.sleep(0.05)
 
 
 def _raise_interrupt(signum: int, frame: Any) -> None:
@@ -456,44 +740,57 @@ def serve(
     loops: int | None = None,
     stream: TextIO = sys.stdout,
     fps: float = 30.0,
+    title: str | None = None,
+    log: str | Path | None = None,
 ) -> None:
     """Start a meshcat server on 127.0.0.1, print its URL and replay ``results`` at ``speed`` times
-    real time, ``loops`` times (default: until Ctrl-C or SIGTERM). The server process is always
-    stopped before returning."""
+    real time, ``loops`` times (default: until Ctrl-C or SIGTERM). The page shows ``title`` and the
+    legend of the HTML page; the server's output goes to ``log`` (default: a temporary file). The
+    server process is always stopped before returning."""
     if not (np.isfinite(speed) and speed > 0):
         raise ValueError(f"speed must be a positive number, got {speed}")
     # Ctrl-C and SIGTERM end the replay, even where the shell started us with SIGINT ignored
     previous = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
-    viewer = None
     try:
-        with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL its own way
-            viewer = meshcat.Visualizer()
-        scene = Scene(viewer, robot, results)
-        pid = viewer.window.server_proc.pid
-        print(f"meshcat live view: {viewer.url()} (server pid {pid}); Ctrl-C stops", file=stream)
-        stream.flush()
-        t0, t_end = float(scene.t[0]), float(scene.t[-1])
-        played = 0
-        while loops is None or played < loops:
-            start = time.perf_counter()
-            while True:
-                sim_t = t0 + (time.perf_counter() - start) * speed
-                k = min(int(np.searchsorted(scene.t, sim_t)), len(scene.t) - 1)
-                scene.show(k)
-                if sim_t >= t_end:
-                    break
-                time.sleep(1.0 / fps)
-            played += 1
-            time.sleep(min(1.0, 1.0 / speed))  # hold the final pose a moment
+        with tempfile.TemporaryDirectory(prefix="gvc-pin-view-") as folder:
+            root = Path(folder)
+            shutil.copyfile(VIEWER_JS, root / "main.min.js")
+            viewer = meshcat.Visualizer(window=_ServerWindow(root, Path(log) if log else root / "meshcat.log"))
+            try:
+                scene = Scene(viewer, robot, results)
+                page = _LIVE_PAGE.format(
+                    title=escape(f"gvc-pin: {_heading(scene, title)}"), css=_OVERLAY_CSS, overlay=_overlay(scene, title)
+                )
+                (root / "index.html").write_text(page, encoding="utf-8")
+                pid = viewer.window.server_proc.pid
+                print(f"meshcat live view: {viewer.url()} (server pid {pid}); Ctrl-C stops", file=stream)
+                stream.flush()
+                _replay(scene, speed, loops, fps)
+            finally:
+                for sig in previous:
+                    signal.signal(sig, signal.SIG_IGN)  # a second Ctrl-C must not interrupt the clean-up
+                _stop(viewer)
     except KeyboardInterrupt:
         print("meshcat live view stopped", file=stream)
     finally:
-        for sig in previous:
-            signal.signal(sig, signal.SIG_IGN)  # a second Ctrl-C must not interrupt the clean-up
-        if viewer is not None:
-            _stop(viewer)
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+
+
+def _replay(scene: Scene, speed: float, loops: int | None, fps: float) -> None:
+    t0, t_end = float(scene.t[0]), float(scene.t[-1])
+    played = 0
+    while loops is None or played < loops:
+        start = time.perf_counter()
+        while True:
+            sim_t = t0 + (time.perf_counter() - start) * speed
+            k = min(int(np.searchsorted(scene.t, sim_t)), len(scene.t) - 1)
+            scene.show(k)
+            if sim_t >= t_end:
+                break
+            time.sleep(1.0 / fps)
+        played += 1
+        time.sleep(min(1.0, 1.0 / speed))  # hold the final pose a moment
 
 
 def _stop(viewer: meshcat.Visualizer) -> None:
@@ -510,21 +807,22 @@ def _stop(viewer: meshcat.Visualizer) -> None:
     except Exception:
         proc.kill()
         proc.wait()
-    for pipe in (proc.stdout, proc.stderr):
-        with contextlib.suppress(Exception):
-            pipe.close()
 
 
 __all__ = [
-    "COLORS",
     "FPS",
-    "LABELS",
     "Scene",
+    "camera_distance",
     "end_effector_frame",
     "frame_path",
     "html",
+    "human_size",
     "replay_rows",
+    "rgb",
     "serve",
+    "skeleton",
     "tube",
+    "visual_model",
+    "visual_points",
     "write_html",
 ]

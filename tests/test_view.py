@@ -4,6 +4,8 @@ rendered in headless Chromium) and the live meshcat server's start and stop."""
 from __future__ import annotations
 
 import base64
+import itertools
+import json
 import os
 import re
 import shutil
@@ -22,6 +24,7 @@ import umsgpack
 
 from gvc_pin import view
 from gvc_pin.cli import main
+from gvc_pin.controllers import PAPER_CONTROLLERS, style
 from gvc_pin.robot import Robot, load_robot
 from gvc_pin.scenario import default_scenario, run
 from gvc_pin.simulate import read_csv
@@ -29,6 +32,8 @@ from gvc_pin.simulate import read_csv
 ROOT = Path(__file__).resolve().parents[1]
 URDF = ROOT / "robots" / "yasukawa.urdf"
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+NODE = shutil.which("node")
+VIEW_JS_BYTES = view.VIEWER_JS.stat().st_size
 
 
 def _dh_points(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -58,6 +63,41 @@ def _commands(page: str) -> list[dict]:
     """The meshcat commands the page feeds its viewer, decoded (base64 msgpack)."""
     block = page[page.index("var commands = [") : page.index("];", page.index("var commands = ["))]
     return [umsgpack.unpackb(base64.b64decode(c)) for c in re.findall(r'"([A-Za-z0-9+/=]+)"', block)]
+
+
+def _shared(page: str) -> list[list[str]]:
+    """The page's (object path, path of the object whose mesh it shows) pairs."""
+    start = page.index("var shared = ") + len("var shared = ")
+    return json.loads(page[start : page.index(";\n", start)])
+
+
+def _hex_rgb(color: str) -> np.ndarray:
+    return np.array([int(color[i : i + 2], 16) for i in (1, 3, 5)]) / 255
+
+
+def _int_rgb(color: int) -> np.ndarray:
+    return np.array([(color >> 16) & 255, (color >> 8) & 255, color & 255]) / 255
+
+
+def _offsets(commands: list[dict]) -> dict[str, np.ndarray]:
+    """Each copy's base position: the translation of /meshcat/robots/<name>."""
+    return {
+        c["path"].split("/")[3]: np.array(c["matrix"]).reshape(4, 4).T[:3, 3]
+        for c in commands
+        if c["type"] == "set_transform" and re.fullmatch(r"/meshcat/robots/[^/]+", c["path"])
+    }
+
+
+def _stock(name: str) -> Robot:
+    pytest.importorskip("example_robot_data")
+    return load_robot(name)
+
+
+def _many(results: dict, n: int) -> dict:
+    """``n`` controllers' results: the paper's two and copies of them under other names."""
+    items = list(results.values())
+    names = [*results, *(f"copy{i}" for i in range(len(results), n))]
+    return {name: items[i % len(items)] for i, name in enumerate(names[:n])}
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -113,7 +153,7 @@ def test_html_scene_has_both_arms_side_by_side_with_ghosts_paths_and_labels(yasu
     out, _, results = yasukawa_run
     commands = _commands((out / "animation.html").read_text())
     objects = {c["path"]: c for c in commands if c["type"] == "set_object"}
-    for name in ("classical", "gvc"):
+    for i, name in enumerate(results):
         root = f"/meshcat/robots/{name}"
         for g in ("base_link_0", "link1_0", "link1_1", "link2_0", "link3_0", "link3_1"):
             assert f"{root}/arm/visuals/{g}" in objects
@@ -123,13 +163,9 @@ def test_html_scene_has_both_arms_side_by_side_with_ghosts_paths_and_labels(yasu
         ghost = objects[f"{root}/desired/visuals/link2_0"]["object"]["materials"][0]
         assert ghost["transparent"] and 0 < ghost["opacity"] < 1
         arm = objects[f"{root}/arm/visuals/link3_1"]["object"]["materials"][0]
-        rgb = np.array([(arm["color"] >> 16) & 255, (arm["color"] >> 8) & 255, arm["color"] & 255]) / 255
-        assert arm["opacity"] == 1 and np.abs(rgb - view.COLORS[name]).max() < 1.5 / 255
+        assert arm["opacity"] == 1 and np.abs(_int_rgb(arm["color"]) - _hex_rgb(style(name, i).color)).max() < 1.5 / 255
 
-    offsets = {}
-    for c in commands:
-        if c["type"] == "set_transform" and c["path"] in ("/meshcat/robots/classical", "/meshcat/robots/gvc"):
-            offsets[c["path"].rsplit("/", 1)[1]] = np.array(c["matrix"]).reshape(4, 4).T[:3, 3]
+    offsets = _offsets(commands)
     # end-effector paths: the tube around each is centred on the tool of the recorded θ (CSV, DH)
     world = {}
     for name, r in results.items():
@@ -143,11 +179,12 @@ def test_html_scene_has_both_arms_side_by_side_with_ghosts_paths_and_labels(yasu
             assert distance.min(axis=1).max() < 1e-5 and distance.min(axis=0).max() < 1e-5
             np.testing.assert_allclose(centres[[0, -1]], tool[[0, -1]], atol=1e-5)
             world[name, kind] = tool + offsets[name]
-    # side by side: the two copies' motions do not overlap along y, classical on the left (−y)
-    assert world["classical", "actual"][:, 1].max() < world["gvc", "actual"][:, 1].min()
-    assert np.allclose(offsets["classical"][[0, 2]], 0) and np.allclose(offsets["gvc"][[0, 2]], 0)
+    # side by side: the two copies' motions do not overlap along y, the first on the left (−y)
+    first, second = PAPER_CONTROLLERS
+    assert world[first, "actual"][:, 1].max() < world[second, "actual"][:, 1].min()
+    np.testing.assert_allclose(offsets[first][[0, 2]], offsets[second][[0, 2]])
     # the two controllers really differ (else the comparison shows nothing)
-    assert np.abs(results["classical"].q - results["gvc"].q).max() > 1e-4
+    assert np.abs(results[first].q - results[second].q).max() > 1e-4
 
 
 def test_html_animation_has_a_keyframe_per_replay_frame_at_the_recorded_pose(yasukawa_run):
@@ -173,22 +210,230 @@ def test_html_animation_has_a_keyframe_per_replay_frame_at_the_recorded_pose(yas
             np.testing.assert_allclose(np.array([k["value"] for k in keys]), expected, atol=1e-9)
 
 
-def test_stock_robot_meshes_are_inlined():
-    example_robot_data = pytest.importorskip("example_robot_data")
-    wrapper = example_robot_data.load("ur5")
-    model = wrapper.model
-    model.gravity.linear = np.array([0.0, 0.0, -9.81])
-    robot = Robot("ur5", "ur5", model, wrapper.visual_model, wrapper.collision_model, pin.neutral(model))
-    results = run(robot, default_scenario(robot).with_(duration=0.1))
-    objects = {c["path"]: c for c in _commands(view.html(robot, results)) if c["type"] == "set_object"}
+@pytest.mark.parametrize(("name", "n"), [("ur5", 2), ("panda", 6)])
+def test_stock_robot_page_holds_each_mesh_file_once_for_all_arms(name, n):
+    robot = _stock(name)
+    results = _many(run(robot, default_scenario(robot).with_(duration=0.1)), n)
+    page = view.html(robot, results)
+    objects = {c["path"]: c for c in _commands(page) if c["type"] == "set_object"}
     meshes = {p: c for p, c in objects.items() if "/arm/visuals/" in p or "/desired/visuals/" in p}
-    n_visuals = len(wrapper.visual_model.geometryObjects)
-    assert len(meshes) == 2 * (2 * n_visuals - 1)  # both copies: the arm and its ghost (no fixed base)
+    visuals = {o.name: o for o in robot.visual_model.geometryObjects}
+    base = [o for o in visuals.values() if o.parentJoint == 0]
+    assert len(meshes) == n * (2 * len(visuals) - len(base))  # every copy: the arm and its ghost (no fixed base)
+    assert {p.split("/")[3] for p in meshes} == set(results)
+    mesh_file = {p: visuals[p.rsplit("/", 1)[1]].meshPath for p in meshes}
+
+    carriers = {}  # mesh file -> the one object whose geometry holds its data
     for path, c in meshes.items():
         (geometry,) = c["object"]["geometries"]
-        assert geometry["format"] == "dae" and "<COLLADA" in geometry["data"], path
-        (material,) = c["object"]["materials"]  # recoloured: CL, GVC or the translucent ghost
+        if geometry["type"] in ("_meshfile", "_meshfile_geometry"):
+            assert mesh_file[path] not in carriers, f"{mesh_file[path]} is in the page twice"
+            carriers[mesh_file[path]] = path
+            assert geometry["format"] == "dae" and geometry["data"] == Path(mesh_file[path]).read_text(), path
+        else:
+            assert geometry["data"]["attributes"] == {}, path  # an empty stand-in until the page fills it
+        (material,) = c["object"]["materials"]  # recoloured: each controller's colour or the translucent ghost
         assert material["transparent"] == ("/desired/" in path), path
+    assert set(carriers) == set(mesh_file.values())  # every mesh file once
+    shared = dict(_shared(page))
+    assert set(shared) == set(meshes) - set(carriers.values())
+    for path, source in shared.items():
+        assert carriers[mesh_file[path]] == source, path  # shown with the geometry of its own mesh file
+    # the page's size: the viewer, each mesh file once (base64: 4/3) and the rest, however many arms
+    mesh_bytes = sum(Path(f).stat().st_size for f in carriers)
+    assert len(page) < VIEW_JS_BYTES + 4 / 3 * mesh_bytes * 1.02 + 2_000_000
+
+
+def _look_at(eye: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Points in the frame of a camera at ``eye`` looking at the origin with world z up: columns
+    (right, up, depth along the view)."""
+    forward = -eye / np.linalg.norm(eye)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    rel = points - eye
+    return np.column_stack([rel @ right, rel @ up, rel @ forward])
+
+
+def _label_boxes(commands: list[dict]) -> dict[str, np.ndarray]:
+    """World corners (4 x 3) of each copy's label: its strip's vertices through the label's and the
+    copy's transforms."""
+    offsets = _offsets(commands)
+    strips, poses = {}, {}
+    for c in commands:
+        match = re.fullmatch(r"/meshcat/robots/([^/]+)/label", c["path"])
+        if match and c["type"] == "set_object":
+            attributes = c["object"]["geometries"][0]["data"]["attributes"]
+            strips[match[1]] = np.frombuffer(attributes["position"]["array"].data, dtype=np.float32).reshape(-1, 3)
+        elif match and c["type"] == "set_transform":
+            poses[match[1]] = np.array(c["matrix"]).reshape(4, 4).T
+    return {n: strips[n] @ poses[n][:3, :3].T + poses[n][:3, 3] + offsets[n] for n in strips}
+
+
+def _camera(commands: list[dict]) -> tuple[np.ndarray, float]:
+    """The camera's world position and vertical field of view (the camera node is y-up)."""
+    (position,) = [
+        c["value"]
+        for c in commands
+        if c["type"] == "set_property" and c["path"].endswith("/rotated/<object>") and c["property"] == "position"
+    ]
+    (camera,) = [c["object"]["object"] for c in commands if c["type"] == "set_object" and "Cameras" in c["path"]]
+    for c in commands:  # the camera group stays at the world origin: the orbit controls turn about it
+        if c["type"] == "set_transform" and c["path"] == "/meshcat/Cameras/default":
+            np.testing.assert_allclose(np.array(c["matrix"]).reshape(4, 4), np.eye(4))
+    x, y, z = position
+    return np.array([x, -z, y]), camera["fov"]
+
+
+def test_six_controllers_six_arms_in_run_order_each_in_its_style_with_labels_apart(yasukawa_run):
+    _, robot, results = yasukawa_run
+    many = _many(results, 6)
+    page = view.html(robot, many)
+    commands = _commands(page)
+    objects = {c["path"]: c for c in commands if c["type"] == "set_object"}
+    offsets = _offsets(commands)
+    assert list(offsets) == list(many)  # one copy per result, placed in run order
+    ys = np.array([offsets[n][1] for n in many])
+    assert np.all(np.diff(ys) > 0) and np.allclose(np.diff(ys), np.diff(ys)[0])  # left to right, evenly
+    colours = []
+    for i, name in enumerate(many):
+        arm = objects[f"/meshcat/robots/{name}/arm/visuals/link3_1"]["object"]["materials"][0]
+        assert np.abs(_int_rgb(arm["color"]) - _hex_rgb(style(name, i).color)).max() < 1.5 / 255
+        path = objects[f"/meshcat/robots/{name}/paths/actual"]["object"]["materials"][0]
+        colours.append(path["color"])
+        assert f"</span>{style(name, i).label}<" in page  # in the legend
+    assert len(set(colours)) == 6
+    # the labels: side by side without overlap, each over its own arm, above every point the arms reach
+    boxes = _label_boxes(commands)
+    spans = sorted((b[:, 1].min(), b[:, 1].max(), n) for n, b in boxes.items())
+    assert [n for *_, n in spans] == list(many)
+    assert all(a[1] < b[0] for a, b in itertools.pairwise(spans))
+    for name, r in many.items():
+        tool = np.array([_dh_points(q)[1] for q in np.r_[r.q, r.q_des]]) + offsets[name]
+        assert boxes[name][:, 2].min() > tool[:, 2].max()
+        assert boxes[name][:, 1].min() < offsets[name][1] < boxes[name][:, 1].max()
+
+
+@pytest.mark.parametrize("name", ["yasukawa", "panda"])
+def test_camera_sees_every_arm_path_frame_and_label(yasukawa_run, name):
+    if name == "yasukawa":
+        _, robot, results = yasukawa_run
+        results = _many(results, 3)
+    else:
+        robot = _stock(name)
+        results = run(robot, default_scenario(robot).with_(duration=0.3))
+    commands = _commands(view.html(robot, results))
+    offsets = _offsets(commands)
+    eye, fov = _camera(commands)
+    points = [*_label_boxes(commands).values()]
+    data = robot.model.createData()
+    for n, r in results.items():
+        for q in np.r_[r.q[::5], r.q_des[::5]]:  # every frame of the robot (the tool too) along both motions
+            pin.framesForwardKinematics(robot.model, data, q)
+            points.append(np.array([f.translation for f in data.oMf]) + offsets[n])
+    camera = _look_at(eye, np.vstack(points))
+    assert camera[:, 2].min() > 0.01  # in front of the camera
+    tan_v = np.tan(np.radians(fov) / 2)
+    assert np.abs(camera[:, 1] / camera[:, 2]).max() < tan_v  # within the field of view, up and down
+    assert np.abs(camera[:, 0] / camera[:, 2]).max() < tan_v * 16 / 9  # and across a 16:9 window
+    # and the scene fills the view: not a speck in the middle
+    assert (
+        max(
+            np.abs(camera[:, 1] / camera[:, 2]).max() / tan_v,
+            np.abs(camera[:, 0] / camera[:, 2]).max() / (tan_v * 16 / 9),
+        )
+        > 0.6
+    )
+
+
+def test_robot_without_visuals_is_drawn_from_its_kinematics_with_a_warning(yasukawa_run):
+    _, robot, results = yasukawa_run
+    bare = Robot("bare", robot.source, robot.model, pin.GeometryModel(), pin.GeometryModel(), robot.q_reference)
+    with pytest.warns(UserWarning, match="no <visual>"):
+        page = view.html(bare, results)
+    commands = _commands(page)
+    objects = {c["path"]: c for c in commands if c["type"] == "set_object"}
+    name = next(iter(results))
+    arm = {
+        p.rsplit("/", 1)[1]: c["object"]["geometries"][0] for p, c in objects.items() if f"/{name}/arm/visuals/" in p
+    }
+    cylinders = {k: g for k, g in arm.items() if g["type"] == "CylinderGeometry"}
+    spheres = {k: g for k, g in arm.items() if g["type"] == "SphereGeometry"}
+    assert len(spheres) == 3  # one on each joint
+    # two links of the DH arm: joint 2 to joint 3 (a2 = 0.4318 m) and joint 3 to the tool (0.6156 m)
+    assert sorted(round(g["height"], 4) for g in cylinders.values()) == [0.4318, 0.6156]
+    (forearm,) = [k for k, g in cylinders.items() if round(g["height"], 4) == 0.6156]
+    (anim,) = [c for c in commands if c["type"] == "set_animation"]
+    clip = {a["path"]: a["clip"] for a in anim["animations"]}[f"/meshcat/robots/{name}/arm/visuals/{forearm}"]
+    (position,) = [tr for tr in clip["tracks"] if tr["name"] == ".position"]
+    rows = view.replay_rows(results[name].t)
+    middle = np.array([np.mean(_dh_points(q), axis=0) for q in results[name].q[rows]])  # the forearm's centre
+    np.testing.assert_allclose(np.array([k["value"] for k in position["keys"]]), middle, atol=1e-9)
+
+
+def test_title_and_legend_are_on_the_page(yasukawa_run):
+    _, robot, results = yasukawa_run
+    page = view.html(robot, results, title="torque limit 50 N·m & 10 % payload <test>")
+    assert '<div id="title">torque limit 50 N·m &amp; 10 % payload &lt;test&gt;</div>' in page
+    assert "<title>gvc-pin: torque limit 50 N·m &amp; 10 % payload &lt;test&gt;</title>" in page
+    legend = page[page.index('<div id="legend">') : page.index("</div>", page.index('<div id="legend">'))]
+    for i, name in enumerate(results):
+        assert f'<span style="background:{style(name, i).color}"></span>{style(name, i).label}' in legend
+    default = view.html(robot, results)  # without one: the robot and the controllers
+    assert (
+        f'<div id="title">{robot.name}: {" vs ".join(style(n, i).label for i, n in enumerate(results))}</div>'
+        in default
+    )
+
+
+@pytest.mark.skipif(NODE is None, reason="node is not installed")
+def test_page_script_gives_each_shared_object_its_source_geometry(tmp_path):
+    """The page's own script run by node with a stand-in viewer: objects sent without their mesh get
+    the geometry of the object that carries it (the one browser-side step that no decode sees)."""
+    robot = _stock("ur5")
+    page = view.html(robot, run(robot, default_scenario(robot).with_(duration=0.05)))
+    script = page[page.index("var viewer = new MeshCat.Viewer") : page.rindex("</script>")]
+    shared = _shared(page)
+    stand_in = """
+var tree = {};
+var MeshCat = {Viewer: function () {
+  this.scene_tree = {find: (path) => {
+    const key = path.join("/");
+    return tree[key] || (tree[key] = {object: {geometry: {id: key, dispose() { this.disposed = true; }}}});
+  }};
+  this.handled = 0;
+  this.handle_command_bytearray = (bytes) => { this.handled += 1; };
+  this.set_dirty = () => {};
+  this.animator = {};
+}};
+var document = {getElementById: () => null};
+var window = {location: {hash: ""}};
+var atob = (s) => Buffer.from(s, "base64").toString("binary");
+"""
+    check = """
+const result = {handled: viewer.handled, geometry: {}};
+for (const [path, source] of shared) {
+  const key = path.split("/").filter((x) => x.length > 0).concat(["<object>"]).join("/");
+  result.geometry[path] = tree[key].object.geometry.id;
+}
+console.log(JSON.stringify(result));
+"""
+    js = tmp_path / "page.js"
+    js.write_text(stand_in + script + check)
+    done = subprocess.run([NODE, str(js)], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    assert result["handled"] == len(_commands(page))
+    for path, source in shared:
+        assert result["geometry"][path] == "/".join([*source.strip("/").split("/"), "<object>"])
+
+
+def test_human_size():
+    assert view.human_size(812) == "812 B"
+    assert view.human_size(3_400) == "3.4 kB"
+    assert view.human_size(12_345_678) == "12.3 MB"
+    assert view.human_size(999_999) == "1.0 MB"
+    assert view.human_size(56_000_000_000) == "56.0 GB"
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -272,9 +517,9 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
-def _start_view(tmp_path: Path, *extra: str) -> tuple[subprocess.Popen, str, int]:
+def _start_view(tmp_path: Path, *extra: str, robot: str = str(URDF)) -> tuple[subprocess.Popen, str, int]:
     proc = subprocess.Popen(
-        [sys.executable, "-m", "gvc_pin.cli", str(URDF), "--duration", "0.5", "--out", str(tmp_path), "--view", *extra],
+        [sys.executable, "-m", "gvc_pin.cli", robot, "--duration", "0.5", "--out", str(tmp_path), "--view", *extra],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -295,12 +540,18 @@ def _start_view(tmp_path: Path, *extra: str) -> tuple[subprocess.Popen, str, int
 
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc to see processes")
 def test_view_serves_the_scene_and_ctrl_c_stops_its_server(tmp_path):
-    proc, url, server = _start_view(tmp_path)
+    proc, url, server = _start_view(tmp_path, "--html")
     try:
         assert server in _children(proc.pid) and _alive(server)
         assert "meshcat.servers.zmqserver" in Path(f"/proc/{server}/cmdline").read_text()
         with urllib.request.urlopen(url, timeout=10) as response:
-            assert b"MeshCat" in response.read()
+            live = response.read().decode("utf-8")
+        assert "MeshCat.Viewer" in live and "viewer.connect()" in live
+        # the legend and title of the HTML page
+        html_page = (tmp_path / "animation.html").read_text()
+        for part in ("legend", "title"):
+            start = html_page.index(f'<div id="{part}">')
+            assert html_page[start : html_page.index("</div>", start)] in live
         wanted = {
             "/meshcat/robots/classical/arm/visuals/link3_1",
             "/meshcat/robots/gvc/arm/visuals/link3_1",
@@ -352,6 +603,57 @@ def _live_scene_paths(url: str, wanted: set[str]) -> set[str]:
         return paths
 
     return asyncio.run(receive())
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc to see processes")
+def test_view_goes_on_after_browsers_leave_while_a_stock_arm_loads(tmp_path):
+    """Tabs closed while the scene (ur5's meshes) is still arriving: the server writes a few lines for
+    each, which filled the pipe nobody read after some 30 tabs and froze server and replay."""
+    import asyncio
+
+    import tornado.websocket
+
+    pytest.importorskip("example_robot_data")
+    proc, url, server = _start_view(tmp_path, "--no-plots", robot="ur5")
+    ws_url = url.replace("http://", "ws://").replace("/static/", "/")
+
+    async def leave_mid_load() -> None:
+        ws = await tornado.websocket.websocket_connect(ws_url, connect_timeout=10)
+        for _ in range(3):  # the first objects of the scene (meshes), then the tab is gone: no close handshake
+            assert await asyncio.wait_for(ws.read_message(), 10) is not None
+        ws.protocol.stream.close()
+
+    async def watch() -> dict[str, int]:
+        ws = await tornado.websocket.websocket_connect(ws_url, connect_timeout=10)
+        counts: dict[str, int] = {}
+        try:
+            while counts.get("set_transform", 0) < 1500:  # the whole scene, then the replay's poses
+                message = await asyncio.wait_for(ws.read_message(), 10)
+                assert message is not None, "the server closed the connection"
+                kind = umsgpack.unpackb(message)["type"]
+                counts[kind] = counts.get(kind, 0) + 1
+        finally:
+            ws.close()
+        return counts
+
+    async def visit() -> dict[str, int]:
+        for _ in range(80):
+            await leave_mid_load()
+        return await watch()
+
+    try:
+        counts = asyncio.run(visit())
+        assert _alive(server) and proc.poll() is None
+        n_objects = 2 * (2 * 7 - 1) + 2 * 2 + 2 + 2  # arms and ghosts, paths, labels, floor and camera
+        assert counts["set_object"] >= n_objects
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=20)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    assert not _alive(server)
 
 
 def test_bad_speed_is_a_usage_error(capsys):

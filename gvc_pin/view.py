@@ -519,26 +519,23 @@ def _overlay(scene: Scene, title: str | None) -> str:
 # The self-contained HTML page
 
 
-class _RecordingWindow:
-    """A meshcat window without a server: it keeps the packed commands, in order, with each mesh
-    file's data in the first object that uses it only. The others get an empty geometry and a
-    ``(path, source path)`` pair in ``shared``; the page gives them the source's geometry."""
+class _MeshShare:
+    """Each mesh file's data in the first object made of it only: the others' ``set_object`` commands
+    get an empty geometry instead, and ``shared`` maps their paths to the path of the object that
+    carries the data. The page's :data:`_SHARE_JS` gives them that object's geometry."""
 
     def __init__(self) -> None:
-        self.commands: list[bytes] = []
-        self.shared: list[tuple[str, str]] = []
-        self._first: dict[str, str] = {}  # mesh data digest -> path of the object that carries it
+        self.shared: dict[str, str] = {}
+        self._first: dict[str, str] = {}  # digest of a mesh's format and data -> path of the object carrying it
 
-    def send(self, command: Any) -> None:
+    def lower(self, command: Any) -> dict:
+        """``command.lower()``, its mesh data dropped when it was sent before."""
         data = command.lower()
-        if data["type"] == "set_object":
-            self._share(data)
-        self.commands.append(umsgpack.packb(data))
-
-    def _share(self, data: dict) -> None:
+        if data["type"] != "set_object":
+            return data
         geometries = data["object"].get("geometries", [])
         if len(geometries) != 1 or geometries[0].get("type") not in ("_meshfile", "_meshfile_geometry"):
-            return
+            return data
         mesh = geometries[0]
         payload = mesh["data"]
         payload = payload.encode("utf-8") if isinstance(payload, str) else bytes(getattr(payload, "data", payload))
@@ -546,7 +543,50 @@ class _RecordingWindow:
         source = self._first.setdefault(digest, data["path"])
         if source != data["path"]:
             geometries[0] = {"uuid": mesh["uuid"], "type": "BufferGeometry", "data": {"attributes": {}}}
-            self.shared.append((data["path"], source))
+            self.shared[data["path"]] = source
+        return data
+
+    def script(self) -> str:
+        """The JavaScript that installs the sharing on ``viewer`` (before any command arrives)."""
+        pairs = ",\n".join(f"  {_js_string(p)}: {_js_string(s)}" for p, s in self.shared.items())
+        return _SHARE_JS.replace("SHARED", "{\n" + pairs + "\n}" if pairs else "{}")
+
+
+_SHARE_JS = """\
+// each mesh file is sent once: the other objects made of it take that object's geometry as they come
+(function (viewer, shared) {
+  const waiting = {};  // path of an object carrying a mesh -> paths of the objects that show it too
+  for (const [path, source] of Object.entries(shared)) (waiting[source] = waiting[source] || []).push(path);
+  const mesh = (path) =>
+    viewer.scene_tree.find(path.split("/").filter((x) => x.length > 0).concat(["<object>"])).object;
+  function take(path) {
+    const object = mesh(path);
+    const geometry = mesh(shared[path]).geometry;
+    if (object.geometry === undefined || geometry === undefined || object.geometry === geometry) return;
+    object.geometry.dispose();
+    object.geometry = geometry;
+  }
+  const handle = viewer.handle_command.bind(viewer);
+  viewer.handle_command = function (command) {
+    handle(command);
+    if (command.type !== "set_object") return;
+    if (command.path in shared) take(command.path);
+    for (const path of waiting[command.path] || []) take(path);
+  };
+})(viewer, SHARED);
+"""
+
+
+class _RecordingWindow:
+    """A meshcat window without a server: it keeps the packed commands, in order, each mesh file's
+    data once (:class:`_MeshShare`)."""
+
+    def __init__(self) -> None:
+        self.commands: list[bytes] = []
+        self.meshes = _MeshShare()
+
+    def send(self, command: Any) -> None:
+        self.commands.append(umsgpack.packb(self.meshes.lower(command)))
 
 
 _PAGE = """<!DOCTYPE html>
@@ -567,23 +607,13 @@ style-src 'unsafe-inline'; img-src data: blob:; connect-src data: blob:; worker-
 </script>
 <script>
 var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+{share}
 var commands = [
 {commands}
 ];
 for (const c of commands) {{
   viewer.handle_command_bytearray(Uint8Array.from(atob(c), (ch) => ch.charCodeAt(0)));
 }}
-// each mesh file is in the page once: the other objects made of it take the first one's geometry
-var shared = {shared};
-function node(path) {{
-  return viewer.scene_tree.find(path.split("/").filter((x) => x.length > 0).concat(["<object>"])).object;
-}}
-for (const [path, source] of shared) {{
-  const object = node(path);
-  object.geometry.dispose();
-  object.geometry = node(source).geometry;
-}}
-viewer.set_dirty();
 // animation.html#t=0.5 opens paused at t = 0.5 s
 var match = /[#&]t=([0-9.]+)/.exec(window.location.hash);
 if (match) {{
@@ -607,20 +637,19 @@ def html(robot: Robot, results: Mapping[str, SimulationResult], fps: float = FPS
     viewer.set_animation(anim, play=True, repetitions=1_000_000)
     viewer_js = VIEWER_JS.read_text(encoding="utf-8").replace("</script", "<\\/script")
     commands = ",\n".join(f'"{base64.b64encode(c).decode("ascii")}"' for c in window.commands)
-    shared = "[" + ",\n".join(f"[{_js_string(p)}, {_js_string(s)}]" for p, s in window.shared) + "]"
     return _PAGE.format(
         title=escape(f"gvc-pin: {_heading(scene, title)}"),
         css=_OVERLAY_CSS,
         overlay=_overlay(scene, title),
         viewer_js=viewer_js,
+        share=window.meshes.script(),
         commands=commands,
-        shared=shared,
     )
 
 
 def _js_string(text: str) -> str:
     """``text`` as a JavaScript string literal that is safe inside a <script> element."""
-    body = text.replace("\\", "\\\\").replace('"', '\\"').replace("<", "\\x3c").replace("\n", "\\n")
+    body = text.replace("\\", "\\\\").replace('"', '\\"').replace("<", "\\u003c").replace("\n", "\\n")
     return f'"{body}"'
 
 
@@ -676,6 +705,7 @@ _LIVE_PAGE = """<!DOCTYPE html>
 <script type="text/javascript" src="main.min.js"></script>
 <script>
 var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+{share}
 try {{
   viewer.connect();
 }} catch (e) {{
@@ -709,6 +739,12 @@ class _ServerWindow(ViewerWindow):
             self.server_proc.kill()
             self.server_proc.wait()
             raise
+        self.meshes = _MeshShare()
+
+    def send(self, command: Any) -> None:
+        data = self.meshes.lower(command)
+        self.zmq_socket.send_multipart([data["type"].encode(), data["path"].encode(), umsgpack.packb(data)])
+        self.zmq_socket.recv()
 
 
 def _server_urls(proc: subprocess.Popen, log: Path, timeout: float) -> tuple[str, str]:
@@ -759,7 +795,10 @@ def serve(
             try:
                 scene = Scene(viewer, robot, results)
                 page = _LIVE_PAGE.format(
-                    title=escape(f"gvc-pin: {_heading(scene, title)}"), css=_OVERLAY_CSS, overlay=_overlay(scene, title)
+                    title=escape(f"gvc-pin: {_heading(scene, title)}"),
+                    css=_OVERLAY_CSS,
+                    overlay=_overlay(scene, title),
+                    share=viewer.window.meshes.script(),
                 )
                 (root / "index.html").write_text(page, encoding="utf-8")
                 pid = viewer.window.server_proc.pid

@@ -65,10 +65,10 @@ def _commands(page: str) -> list[dict]:
     return [umsgpack.unpackb(base64.b64decode(c)) for c in re.findall(r'"([A-Za-z0-9+/=]+)"', block)]
 
 
-def _shared(page: str) -> list[list[str]]:
-    """The page's (object path, path of the object whose mesh it shows) pairs."""
-    start = page.index("var shared = ") + len("var shared = ")
-    return json.loads(page[start : page.index(";\n", start)])
+def _shared(page: str) -> dict[str, str]:
+    """The page's map from an object's path to the path of the object whose mesh it shows."""
+    start = page.index("})(viewer, ") + len("})(viewer, ")
+    return json.loads(page[start : page.index(");\n", start)])
 
 
 def _hex_rgb(color: str) -> np.ndarray:
@@ -235,7 +235,7 @@ def test_stock_robot_page_holds_each_mesh_file_once_for_all_arms(name, n):
         (material,) = c["object"]["materials"]  # recoloured: each controller's colour or the translucent ghost
         assert material["transparent"] == ("/desired/" in path), path
     assert set(carriers) == set(mesh_file.values())  # every mesh file once
-    shared = dict(_shared(page))
+    shared = _shared(page)
     assert set(shared) == set(meshes) - set(carriers.values())
     for path, source in shared.items():
         assert carriers[mesh_file[path]] == source, path  # shown with the geometry of its own mesh file
@@ -387,34 +387,41 @@ def test_title_and_legend_are_on_the_page(yasukawa_run):
 
 
 @pytest.mark.skipif(NODE is None, reason="node is not installed")
-def test_page_script_gives_each_shared_object_its_source_geometry(tmp_path):
+@pytest.mark.parametrize("order", ["sent", "reversed"])
+def test_page_script_gives_each_shared_object_its_source_geometry(tmp_path, order):
     """The page's own script run by node with a stand-in viewer: objects sent without their mesh get
-    the geometry of the object that carries it (the one browser-side step that no decode sees)."""
+    the geometry of the object that carries it, whichever of the two comes first (the one step in the
+    browser that decoding the page does not see)."""
     robot = _stock("ur5")
     page = view.html(robot, run(robot, default_scenario(robot).with_(duration=0.05)))
     script = page[page.index("var viewer = new MeshCat.Viewer") : page.rindex("</script>")]
     shared = _shared(page)
-    stand_in = """
-var tree = {};
-var MeshCat = {Viewer: function () {
-  this.scene_tree = {find: (path) => {
-    const key = path.join("/");
-    return tree[key] || (tree[key] = {object: {geometry: {id: key, dispose() { this.disposed = true; }}}});
+    commands = [{"type": c["type"], "path": c["path"]} for c in _commands(page)]
+    stand_in = f"""
+var decoded = {json.dumps(commands[::-1] if order == "reversed" else commands)};
+var tree = {{}};
+var node = (path) => tree[path.join("/")] || (tree[path.join("/")] = {{object: {{}}}});  // a new node: a group
+var MeshCat = {{Viewer: function () {{
+  this.scene_tree = {{find: node}};
+  this.sent = 0;
+  this.handle_command = function (command) {{  // set_object: a mesh with a geometry of its own
+    if (command.type === "set_object") {{
+      const path = command.path.split("/").filter((x) => x.length > 0).concat(["<object>"]);
+      node(path).object = {{geometry: {{id: command.path, dispose() {{ this.disposed = true; }}}}}};
+    }}
   }};
-  this.handled = 0;
-  this.handle_command_bytearray = (bytes) => { this.handled += 1; };
-  this.set_dirty = () => {};
-  this.animator = {};
-}};
-var document = {getElementById: () => null};
-var window = {location: {hash: ""}};
+  this.handle_command_bytearray = function (bytes) {{ this.handle_command(decoded[this.sent++]); }};
+  this.set_dirty = () => {{}};
+  this.animator = {{}};
+}}}};
+var document = {{getElementById: () => null}};
+var window = {{location: {{hash: ""}}}};
 var atob = (s) => Buffer.from(s, "base64").toString("binary");
 """
     check = """
-const result = {handled: viewer.handled, geometry: {}};
-for (const [path, source] of shared) {
-  const key = path.split("/").filter((x) => x.length > 0).concat(["<object>"]).join("/");
-  result.geometry[path] = tree[key].object.geometry.id;
+const result = {sent: viewer.sent, geometry: {}, disposed: 0};
+for (const [key, value] of Object.entries(tree)) {
+  if (value.object.geometry) result.geometry[key] = value.object.geometry.id;
 }
 console.log(JSON.stringify(result));
 """
@@ -423,9 +430,11 @@ console.log(JSON.stringify(result));
     done = subprocess.run([NODE, str(js)], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     result = json.loads(done.stdout)
-    assert result["handled"] == len(_commands(page))
-    for path, source in shared:
-        assert result["geometry"][path] == "/".join([*source.strip("/").split("/"), "<object>"])
+    assert result["sent"] == len(commands) and len(shared) > 0
+    for c in commands:
+        if c["type"] == "set_object":
+            expected = shared.get(c["path"], c["path"])  # a shared object shows its source's geometry
+            assert result["geometry"][c["path"].strip("/") + "/<object>"] == expected, c["path"]
 
 
 def test_human_size():
@@ -623,29 +632,38 @@ def test_view_goes_on_after_browsers_leave_while_a_stock_arm_loads(tmp_path):
             assert await asyncio.wait_for(ws.read_message(), 10) is not None
         ws.protocol.stream.close()
 
-    async def watch() -> dict[str, int]:
+    async def watch() -> tuple[dict[str, int], dict[str, str]]:
         ws = await tornado.websocket.websocket_connect(ws_url, connect_timeout=10)
         counts: dict[str, int] = {}
+        geometry: dict[str, str] = {}  # path of each arm's or ghost's visual -> its geometry's type
         try:
             while counts.get("set_transform", 0) < 1500:  # the whole scene, then the replay's poses
                 message = await asyncio.wait_for(ws.read_message(), 10)
                 assert message is not None, "the server closed the connection"
-                kind = umsgpack.unpackb(message)["type"]
-                counts[kind] = counts.get(kind, 0) + 1
+                command = umsgpack.unpackb(message)
+                counts[command["type"]] = counts.get(command["type"], 0) + 1
+                if command["type"] == "set_object" and "/visuals/" in command["path"]:
+                    geometry[command["path"]] = command["object"]["geometries"][0]["type"]
         finally:
             ws.close()
-        return counts
+        return counts, geometry
 
-    async def visit() -> dict[str, int]:
+    async def visit() -> tuple[dict[str, int], dict[str, str]]:
         for _ in range(80):
             await leave_mid_load()
         return await watch()
 
     try:
-        counts = asyncio.run(visit())
+        counts, geometry = asyncio.run(visit())
         assert _alive(server) and proc.poll() is None
         n_objects = 2 * (2 * 7 - 1) + 2 * 2 + 2 + 2  # arms and ghosts, paths, labels, floor and camera
-        assert counts["set_object"] >= n_objects
+        assert counts["set_object"] >= n_objects and len(geometry) == 2 * (2 * 7 - 1)
+        # each of ur5's 7 mesh files comes once; the page hands it to the other arm and the ghosts
+        carriers = {p for p, kind in geometry.items() if kind.startswith("_meshfile")}
+        assert len(carriers) == 7
+        with urllib.request.urlopen(url, timeout=10) as response:
+            shared = _shared(response.read().decode("utf-8"))
+        assert set(shared) == set(geometry) - carriers and set(shared.values()) == carriers
     finally:
         proc.send_signal(signal.SIGINT)
         try:

@@ -278,9 +278,9 @@ def _camera(commands: list[dict]) -> tuple[np.ndarray, float]:
         if c["type"] == "set_property" and c["path"].endswith("/rotated/<object>") and c["property"] == "position"
     ]
     (camera,) = [c["object"]["object"] for c in commands if c["type"] == "set_object" and "Cameras" in c["path"]]
-    for c in commands:  # the camera group stays at the world origin: the orbit controls turn about it
-        if c["type"] == "set_transform" and c["path"] == "/meshcat/Cameras/default":
-            np.testing.assert_allclose(np.array(c["matrix"]).reshape(4, 4), np.eye(4))
+    # the camera group stays at the world origin: the orbit controls turn about it, the camera looks at it
+    (group,) = [c["matrix"] for c in commands if c["type"] == "set_transform" and c["path"] == "/Cameras/default"]
+    np.testing.assert_allclose(np.array(group).reshape(4, 4), np.eye(4))
     x, y, z = position
     return np.array([x, -z, y]), camera["fov"]
 
@@ -315,7 +315,7 @@ def test_six_controllers_six_arms_in_run_order_each_in_its_style_with_labels_apa
 
 
 @pytest.mark.parametrize("name", ["yasukawa", "panda"])
-def test_camera_sees_every_arm_path_frame_and_label(yasukawa_run, name):
+def test_camera_sees_every_arm_mesh_frame_and_label(yasukawa_run, name):
     if name == "yasukawa":
         _, robot, results = yasukawa_run
         results = _many(results, 3)
@@ -331,6 +331,15 @@ def test_camera_sees_every_arm_path_frame_and_label(yasukawa_run, name):
         for q in np.r_[r.q[::5], r.q_des[::5]]:  # every frame of the robot (the tool too) along both motions
             pin.framesForwardKinematics(robot.model, data, q)
             points.append(np.array([f.translation for f in data.oMf]) + offsets[n])
+    if robot.visual_model.ngeoms and hasattr(robot.visual_model.geometryObjects[0].geometry, "vertices"):
+        visuals = robot.visual_model
+        geometry_data = visuals.createData()
+        for n, r in results.items():  # every vertex of every mesh, as Pinocchio loaded it, now and then
+            for q in r.q[:: max(1, len(r.q) // 5)]:
+                pin.framesForwardKinematics(robot.model, data, q)
+                pin.updateGeometryPlacements(robot.model, data, visuals, geometry_data)
+                for obj, M in zip(visuals.geometryObjects, geometry_data.oMg, strict=True):
+                    points.append(np.asarray(obj.geometry.vertices()) @ M.rotation.T + M.translation + offsets[n])
     camera = _look_at(eye, np.vstack(points))
     assert camera[:, 2].min() > 0.01  # in front of the camera
     tan_v = np.tan(np.radians(fov) / 2)

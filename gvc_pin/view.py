@@ -437,7 +437,8 @@ class Scene:
         )
         # the orbit controls turn about the world origin and the camera looks at it: the scene is centred
         viewer["/Cameras/default"].set_transform(np.eye(4))
-        corners = np.array([[(hi if (k >> a) & 1 else lo)[a] for a in range(3)] for k in range(8)])
+        room = np.array([0.0, 0.0, 0.08 * (hi[2] - lo[2])])  # for the title above and the legend below
+        corners = np.array([[(hi + room if (k >> a) & 1 else lo - room)[a] for a in range(3)] for k in range(8)])
         direction = np.array([np.cos(ELEVATION), 0.0, np.sin(ELEVATION)])
         distance = 1.05 * camera_distance(corners, direction, FOV * 0.95)  # a margin round the box
         self.camera = distance * direction

@@ -395,55 +395,159 @@ def test_title_and_legend_are_on_the_page(yasukawa_run):
     )
 
 
-@pytest.mark.skipif(NODE is None, reason="node is not installed")
-@pytest.mark.parametrize("order", ["sent", "reversed"])
-def test_page_script_gives_each_shared_object_its_source_geometry(tmp_path, order):
-    """The page's own script run by node with a stand-in viewer: objects sent without their mesh get
-    the geometry of the object that carries it, whichever of the two comes first (the one step in the
-    browser that decoding the page does not see)."""
-    robot = _stock("ur5")
-    page = view.html(robot, run(robot, default_scenario(robot).with_(duration=0.05)))
-    script = page[page.index("var viewer = new MeshCat.Viewer") : page.rindex("</script>")]
-    shared = _shared(page)
-    commands = [{"type": c["type"], "path": c["path"]} for c in _commands(page)]
-    stand_in = f"""
-var decoded = {json.dumps(commands[::-1] if order == "reversed" else commands)};
-var tree = {{}};
-var node = (path) => tree[path.join("/")] || (tree[path.join("/")] = {{object: {{}}}});  // a new node: a group
-var MeshCat = {{Viewer: function () {{
-  this.scene_tree = {{find: node}};
-  this.sent = 0;
-  this.handle_command = function (command) {{  // set_object: a mesh with a geometry of its own
-    if (command.type === "set_object") {{
-      const path = command.path.split("/").filter((x) => x.length > 0).concat(["<object>"]);
-      node(path).object = {{geometry: {{id: command.path, dispose() {{ this.disposed = true; }}}}}};
-    }}
-  }};
-  this.handle_command_bytearray = function (bytes) {{ this.handle_command(decoded[this.sent++]); }};
-  this.set_dirty = () => {{}};
-  this.animator = {{}};
-}}}};
-var document = {{getElementById: () => null}};
-var window = {{location: {{hash: ""}}}};
-var atob = (s) => Buffer.from(s, "base64").toString("binary");
+_FAKE_BROWSER = """
+exports = undefined;  // node runs this file as a module: the viewer then defines MeshCat as a global
+module = undefined;
+// just enough of a browser for the meshcat viewer to build its scene: a DOM and a WebGL context that
+// accept everything and draw nothing
+function element() {
+  return new Proxy(function () {}, {
+    get: (target, key) => {
+      if (key === Symbol.toPrimitive) return () => "";
+      if (key === "getContext") return (kind) => (kind === "2d" ? element() : gl);
+      if (["width", "height", "offsetWidth", "clientWidth", "clientHeight"].includes(key)) return 256;
+      if (key === "measureText") return () => ({width: 100});
+      return element();
+    },
+    apply: () => element(),
+    construct: () => element(),
+    set: () => true,
+  });
+}
+var gl = new Proxy({}, {
+  get: (target, key) => {
+    if (typeof key !== "string") return undefined;
+    if (key === "getParameter")  // VERSION, SHADING_LANGUAGE_VERSION; SCISSOR_BOX, VIEWPORT; the rest
+      return (p) => (p === 7938 || p === 35724 ? "WebGL 1.0" : p === 3088 || p === 2978 ? [0, 0, 256, 256] : 16);
+    if (key === "getShaderPrecisionFormat") return () => ({precision: 23, rangeMin: 127, rangeMax: 127});
+    if (key === "getContextAttributes") return () => ({alpha: true, antialias: true});
+    if (key === "getExtension") return () => null;
+    if (key === "getSupportedExtensions") return () => [];
+    if (key === "getShaderParameter" || key === "getProgramParameter")
+      return (object, p) => (p === 35718 || p === 35721 ? 0 : true);  // no active uniforms or attributes
+    if (key === "getProgramInfoLog" || key === "getShaderInfoLog") return () => "";
+    if (key === "getAttribLocation" || key === "getUniformLocation") return () => 0;
+    if (key === "canvas") return element();
+    return () => ({});
+  },
+});
+var window = globalThis;
+globalThis.self = globalThis;
+globalThis.document = element();
+globalThis.navigator = {userAgent: "node", platform: "linux", vendor: "", language: "en", appVersion: "5.0"};
+for (const name of ["HTMLElement", "HTMLCanvasElement", "HTMLImageElement", "HTMLVideoElement", "ImageBitmap",
+                    "OffscreenCanvas", "Worker", "Blob"]) globalThis[name] = function () {};
+globalThis.URL = {createObjectURL: () => ""};
+globalThis.requestAnimationFrame = () => 0;
+globalThis.addEventListener = () => {};
+globalThis.innerWidth = 1280;
+globalThis.innerHeight = 720;
+globalThis.devicePixelRatio = 1;
+globalThis.location = {hash: "", host: "", protocol: "file:"};
 """
+
+
+def _stl(path: Path, vertices: np.ndarray) -> None:
+    """A binary STL file of the tetrahedron on four ``vertices``."""
+    faces = [(0, 2, 1), (0, 1, 3), (0, 3, 2), (1, 2, 3)]
+    body = b"".join(np.r_[np.zeros(3), vertices[list(f)].ravel()].astype("<f4").tobytes() + b"\0\0" for f in faces)
+    path.write_bytes(b"\0" * 80 + np.uint32(len(faces)).tobytes() + body)
+
+
+_MESH_ARM = """<?xml version="1.0"?>
+<robot name="meshes">
+  <link name="base"><visual><geometry><mesh filename="{base}"/></geometry></visual></link>
+  <link name="upper">
+    <inertial><mass value="1"/><origin xyz="0.2 0 0"/>
+      <inertia ixx="0.01" iyy="0.02" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><geometry><mesh filename="{link}"/></geometry></visual>
+  </link>
+  <link name="lower">
+    <inertial><mass value="1"/><origin xyz="0.2 0 0"/>
+      <inertia ixx="0.01" iyy="0.02" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><geometry><mesh filename="{link}"/></geometry></visual>
+  </link>
+  <link name="tool"/>
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/><origin xyz="0 0 0.1"/>
+    <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="100" velocity="10"/></joint>
+  <joint name="elbow" type="revolute"><parent link="upper"/><child link="lower"/><origin xyz="0.4 0 0"/>
+    <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="100" velocity="10"/></joint>
+  <joint name="tool_joint" type="fixed"><parent link="lower"/><child link="tool"/><origin xyz="0.4 0 0"/></joint>
+</robot>
+"""
+
+
+@pytest.mark.skipif(NODE is None, reason="node is not installed")
+def test_page_runs_in_the_meshcat_viewer_and_shares_each_mesh(tmp_path):
+    """The page's scripts (meshcat's viewer and ours) run by node on a stand-in DOM and WebGL: every
+    object made of a mesh file that the page holds once shows that mesh (the same three.js geometry,
+    its triangles read from the file), and each label has its strip of text."""
+    _stl(tmp_path / "base.stl", np.array([[-0.1, -0.1, 0], [0.1, -0.1, 0], [0, 0.1, 0], [0, 0, 0.1]]))
+    _stl(tmp_path / "link.stl", np.array([[0, -0.03, -0.03], [0.4, 0, 0], [0, 0.03, -0.03], [0, 0, 0.04]]))
+    urdf = tmp_path / "meshes.urdf"
+    urdf.write_text(_MESH_ARM.format(base=tmp_path / "base.stl", link=tmp_path / "link.stl"))
+    robot = load_robot(urdf)
+    results = _many(run(robot, default_scenario(robot).with_(duration=0.2)), 3)
+    page = view.html(robot, results)
+    shared = _shared(page)
+    assert len(shared) == 3 * 5 - 2  # 3 arms of 3 objects, 3 ghosts of 2: two mesh files
+    scripts = re.findall(r"<script>\n(.*?)</script>", page, flags=re.S)
     check = """
-const result = {sent: viewer.sent, geometry: {}, disposed: 0};
-for (const [key, value] of Object.entries(tree)) {
-  if (value.object.geometry) result.geometry[key] = value.object.geometry.id;
+const mesh = (path) =>
+  viewer.scene_tree.find(path.split("/").filter((x) => x.length > 0).concat(["<object>"])).object;
+const paths = Object.keys(viewer.scene_tree.find(["meshcat", "robots"]).children).flatMap((name) =>
+  ["arm", "desired"].flatMap((part) =>
+    Object.keys(viewer.scene_tree.find(["meshcat", "robots", name, part, "visuals"]).children).map(
+      (visual) => `/meshcat/robots/${name}/${part}/visuals/${visual}`)));
+const result = {objects: {}, labels: {}};
+for (const path of paths) {
+  const object = mesh(path);
+  result.objects[path] = {
+    triangles: object.geometry.attributes.position ? object.geometry.attributes.position.count / 3 : 0,
+    same_as_source: path in shared ? object.geometry === mesh(shared[path]).geometry : null,
+    colour: object.material.color.getHex(),
+  };
+}
+for (const name of Object.keys(viewer.scene_tree.find(["meshcat", "robots"]).children)) {
+  const label = mesh(`/meshcat/robots/${name}/label`);
+  result.labels[name] = {corners: label.geometry.attributes.position.count, uv: label.geometry.attributes.uv.count,
+                         text: label.material.map !== null};
 }
 console.log(JSON.stringify(result));
 """
     js = tmp_path / "page.js"
-    js.write_text(stand_in + script + check)
-    done = subprocess.run([NODE, str(js)], capture_output=True, text=True, timeout=60)
-    assert done.returncode == 0, done.stderr
-    result = json.loads(done.stdout)
-    assert result["sent"] == len(commands) and len(shared) > 0
-    for c in commands:
-        if c["type"] == "set_object":
-            expected = shared.get(c["path"], c["path"])  # a shared object shows its source's geometry
-            assert result["geometry"][c["path"].strip("/") + "/<object>"] == expected, c["path"]
+    js.write_text(_FAKE_BROWSER + scripts[0] + "\n" + scripts[1] + f"const shared = {json.dumps(shared)};" + check)
+    done = subprocess.run([NODE, str(js)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-3000:]
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    assert len(result["objects"]) == 3 * 5
+    for path, seen in result["objects"].items():
+        assert seen["triangles"] == 4, path  # a tetrahedron from its STL file, shared or not
+        assert seen["same_as_source"] in ((True,) if path in shared else (None,)), path
+    assert len({seen["colour"] for path, seen in result["objects"].items() if "/arm/" in path}) >= 3
+    assert result["labels"] == {n: {"corners": 4, "uv": 4, "text": True} for n in results}
+
+
+@pytest.mark.skipif(NODE is None, reason="node is not installed")
+def test_paper_page_runs_in_the_meshcat_viewer_paused_with_its_camera(yasukawa_run, tmp_path):
+    out, _, results = yasukawa_run
+    page = (out / "animation.html").read_text()
+    eye, fov = _camera(_commands(page))
+    scripts = re.findall(r"<script>\n(.*?)</script>", page, flags=re.S)
+    check = """
+const camera = viewer.camera;
+console.log(JSON.stringify({position: camera.position.toArray(), fov: camera.fov, labels:
+  Object.keys(viewer.scene_tree.find(["meshcat", "robots"]).children)}));
+"""
+    js = tmp_path / "page.js"
+    browser = _FAKE_BROWSER.replace('hash: ""', 'hash: "#t=0.35"')  # the screenshot's address: paused
+    js.write_text(browser + scripts[0] + "\n" + scripts[1] + check)
+    done = subprocess.run([NODE, str(js)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-3000:]
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    x, y, z = result["position"]  # the viewer's camera, y-up, where the page put it
+    np.testing.assert_allclose([x, -z, y], eye, rtol=1e-6)
+    assert result["fov"] == fov and result["labels"] == list(results)
 
 
 def test_human_size():

@@ -517,7 +517,7 @@ def _overlay(scene: Scene, title: str | None) -> str:
 
 
 # ---------------------------------------------------------------------------------------------------
-# The self-contained HTML page
+# Each mesh once (both pages), and the self-contained HTML page
 
 
 class _MeshShare:

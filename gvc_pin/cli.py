@@ -19,7 +19,7 @@ from tqdm import tqdm
 from .controllers import PAPER_CONTROLLERS, describe, resolve
 from .gvc import ORDERINGS
 from .metrics import metrics
-from .results import read_summary, write_results
+from .results import human_size, read_summary, write_results
 from .robot import Robot, RobotError, joint_of_velocity, list_stock_robots, load_robot
 from .scenario import Scenario, default_scenario, from_coordinates, lightest_mode, run, stable_step
 from .simulate import MAX_STEPS, SimulationDiverged, SimulationResult, time_grid
@@ -630,17 +630,9 @@ def _written(paths: list[Path], out: Path, summary: Path) -> str:
         elif p.stem == "comparison":
             what = "‖θ̃‖, ‖θ̃̇‖, K and ‖τ‖ of every controller"
         size = p.stat().st_size if p.is_file() else 0
-        lines.append(f"  {_pad(p.name, 22)} {what} ({_size(size)})")
+        lines.append(f"  {_pad(p.name, 22)} {what} ({human_size(size)})")
     lines.append(f"repeat with: gvc-sim --from {shlex.quote(str(summary))}")
     return "\n".join(lines)
-
-
-def _size(n: int) -> str:
-    for unit in ("B", "kB", "MB", "GB"):
-        if n < 1000 or unit == "GB":
-            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
-        n /= 1000
-    return f"{n} B"
 
 
 def list_controllers() -> str:
@@ -789,7 +781,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from .view import serve
 
         sys.stdout.flush()
-        serve(robot, results, speed=args.speed, loops=args.view_loops)
+        serve(robot, results, speed=args.speed, loops=args.view_loops, title=_title(robot, scenario))
     return 0
 
 
@@ -811,9 +803,15 @@ def write_outputs(args, argv, robot, scenario, results, summary, bar) -> list[Pa
             bar.stage("writing 3-D page", 0.8)
             from .view import write_html
 
-            files.append(write_html(robot, results, tmp / "animation.html"))
+            files.append(write_html(robot, results, tmp / "animation.html", title=_title(robot, scenario)))
         bar.stage("done", 1.0)
     return [args.out / p.name for p in files]
+
+
+def _title(robot: Robot, scenario: Scenario) -> str | None:
+    """The 3-D view's title when the run has conditions: the robot and the conditions."""
+    conditions = scenario.describe_conditions()
+    return f"{robot.name}: {conditions}" if conditions else None
 
 
 def show(out: Path, written: list[Path]) -> None:

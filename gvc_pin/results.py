@@ -45,6 +45,16 @@ def sha256(path: str | Path) -> str | None:
     return hashlib.sha256(p.read_bytes()).hexdigest()
 
 
+def human_size(n_bytes: int) -> str:
+    """A file size for people: ``"812 B"``, ``"3.4 kB"``, ``"12.3 MB"`` (powers of 1000)."""
+    size = float(n_bytes)
+    for unit in ("B", "kB", "MB", "GB"):
+        if size < 999.95 or unit == "GB":
+            return f"{size:.0f} {unit}" if unit == "B" else f"{size:.1f} {unit}"
+        size /= 1000
+    raise AssertionError  # pragma: no cover
+
+
 def versions() -> dict[str, str]:
     """Installed versions of the packages a run depends on, and of Python."""
     out = {}
@@ -259,6 +269,7 @@ __all__ = [
     "SUMMARY",
     "RunRecord",
     "configuration",
+    "human_size",
     "load_results",
     "read_summary",
     "sha256",

@@ -421,6 +421,10 @@ def _child_link(model: pin.Model, joint: str) -> str:
     return joint
 
 
+PACKAGED = Path(__file__).parent / "robots"
+"""Robots shipped inside the package, loadable by name: the paper's arm ``yasukawa``."""
+
+
 def load_robot(spec: str | Path, lock: Sequence[str] = ()) -> Robot:
     """Load a URDF file, or a stock robot by name, into a :class:`Robot` (gravity 9.81 along -z).
 
@@ -431,6 +435,9 @@ def load_robot(spec: str | Path, lock: Sequence[str] = ()) -> Robot:
     :class:`RobotError` with a one-line message for anything that cannot be simulated.
     """
     text = str(spec)
+    packaged = PACKAGED / f"{text}.urdf"
+    if text and "/" not in text and "\\" not in text and not Path(text).exists() and packaged.is_file():
+        text = str(packaged)  # a robot shipped with gvc-pin, by name (``gvc-sim yasukawa``)
     path = Path(text)
     path_like = text.endswith((".urdf", ".xml")) or "/" in text or "\\" in text
     looks_like_file = path.exists() or path_like

@@ -81,16 +81,6 @@ def rgb(color: str) -> tuple[float, float, float]:
     return r, g, b
 
 
-def human_size(n_bytes: int) -> str:
-    """A file size for people: ``"812 B"``, ``"3.4 kB"``, ``"12.3 MB"`` (powers of 1000)."""
-    size = float(n_bytes)
-    for unit in ("B", "kB", "MB", "GB"):
-        if size < 999.95 or unit == "GB":
-            return f"{size:.0f} {unit}" if unit == "B" else f"{size:.1f} {unit}"
-        size /= 1000
-    raise AssertionError  # pragma: no cover
-
-
 # ---------------------------------------------------------------------------------------------------
 # Pure functions on arrays
 
@@ -661,7 +651,7 @@ def write_html(
     fps: float = FPS,
     title: str | None = None,
 ) -> Path:
-    """Write :func:`html` to ``path`` (e.g. ``results/animation.html``); ``human_size(path.stat().st_size)``
+    """Write :func:`html` to ``path`` (e.g. ``results/animation.html``); ``results.human_size(path.stat().st_size)``
     tells its size."""
     path = Path(path)
     path.write_text(html(robot, results, fps, title), encoding="utf-8")
@@ -856,7 +846,6 @@ __all__ = [
     "end_effector_frame",
     "frame_path",
     "html",
-    "human_size",
     "replay_rows",
     "rgb",
     "serve",

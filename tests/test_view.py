@@ -551,11 +551,13 @@ console.log(JSON.stringify({position: camera.position.toArray(), fov: camera.fov
 
 
 def test_human_size():
-    assert view.human_size(812) == "812 B"
-    assert view.human_size(3_400) == "3.4 kB"
-    assert view.human_size(12_345_678) == "12.3 MB"
-    assert view.human_size(999_999) == "1.0 MB"
-    assert view.human_size(56_000_000_000) == "56.0 GB"
+    from gvc_pin.results import human_size
+
+    assert human_size(812) == "812 B"
+    assert human_size(3_400) == "3.4 kB"
+    assert human_size(12_345_678) == "12.3 MB"
+    assert human_size(999_999) == "1.0 MB"
+    assert human_size(56_000_000_000) == "56.0 GB"
 
 
 # ---------------------------------------------------------------------------------------------------

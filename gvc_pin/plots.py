@@ -49,7 +49,6 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.ticker import NullFormatter
 from scipy.integrate import cumulative_trapezoid
 
 from .controllers import PAPER_CONTROLLERS, style
@@ -214,7 +213,6 @@ def _time_axes(ax: Axes, title: str, ylabel: str, t_f: float | None, log: bool =
     ax.set_ylabel(ylabel)
     if log:
         ax.set_yscale("log")
-        ax.yaxis.set_minor_formatter(NullFormatter())  # decades only: labels stay short
     ax.grid(True, which="major", alpha=0.3)
     _mark_t_f(ax, t_f)
 

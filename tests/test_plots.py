@@ -520,3 +520,16 @@ def test_comparison_draws_every_controller_in_its_style():
     np.testing.assert_array_equal(data_lines(figs["figure2"].axes[1])[0].get_ydata(), results["gvc"].e[:, 0])
     np.testing.assert_array_equal(data_lines(figs["figure2"].axes[2])[0].get_ydata(), results["classical"].e[:, 0])
     assert list(plots.figures({"pd_extra": results["pd_extra"]})) == ["comparison"]
+
+
+def test_a_log_axis_within_one_decade_still_has_labelled_ticks(paper):
+    """A short run spans less than a decade in ‖θ̃‖: its log axis must still say where it is."""
+    robot, _ = paper
+    short = run(robot, paper_scenario().with_(duration=0.2))
+    fig = plots.figures(short)["comparison"]
+    fig.canvas.draw()
+    ax = fig.axes[0]
+    lo, hi = ax.get_ylim()
+    assert hi / lo < 10
+    labels = [t.get_text() for t in ax.get_yticklabels(minor=True) + ax.get_yticklabels() if t.get_visible()]
+    assert len([t for t in labels if t]) >= 2, labels

@@ -14,7 +14,7 @@ import pinocchio as pin
 
 from .controllers import GVC, Classical, SlidingModeController
 from .gvc import Ordering
-from .robot import Robot
+from .robot import Robot, is_paper_arm
 from .simulate import SimulationResult, simulate
 from .trajectory import Quintic
 
@@ -168,11 +168,12 @@ def stable_dt(model: pin.Model, configurations, kd: float | tuple[float, ...], d
 
 
 def default_scenario(robot: Robot) -> Scenario:
-    """The paper's scenario for the paper's arm; for another arm a quintic from its reference
+    """The paper's scenario for the paper's arm (recognized by its content, :func:`gvc_pin.robot.is_paper_arm`,
+    not by its name); for another arm a quintic from its reference
     configuration (SRDF or neutral) to :func:`default_goal` in 1 s, with the paper's gains,
     duration and +0.2 rad start offset (clipped to the joint limits), and the paper's RK4 step
     unless :func:`stable_dt` asks for a smaller one."""
-    if robot.name == "yasukawa" and robot.nv == 3:
+    if is_paper_arm(robot.model):
         return paper_scenario()
     start = clip_to_limits(robot.model, robot.q_reference)
     goal = default_goal(robot.model, start)

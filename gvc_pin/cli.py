@@ -17,7 +17,7 @@ import numpy as np
 
 from .gvc import ORDERINGS
 from .results import read_summary, write_results
-from .robot import Robot, list_stock_robots, load_robot
+from .robot import Robot, check_configuration, check_input_file, list_stock_robots, load_robot
 from .scenario import CONTROLLERS, Scenario, default_scenario, from_coordinates, run, stable_dt
 from .simulate import SimulationDiverged, SimulationResult
 
@@ -58,6 +58,20 @@ def _positive(text: str) -> float:
     return value
 
 
+def _robot(text: str) -> str:
+    if not text.strip():
+        raise argparse.ArgumentTypeError(
+            "ROBOT is empty; give a URDF file or a stock robot name (gvc-sim --list-robots)"
+        )
+    return text
+
+
+def _out(text: str) -> Path:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("--out is empty; give an output directory, e.g. --out results")
+    return Path(text)
+
+
 def _names(text: str) -> tuple[str, ...]:
     names = tuple(dict.fromkeys(x.strip() for x in text.split(",") if x.strip()))
     if not names:
@@ -74,6 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "robot",
         nargs="?",
+        type=_robot,
         help="URDF file of a fixed-base arm (e.g. robots/yasukawa.urdf) or a stock robot name (e.g. ur5, panda); "
         "optional with --from",
     )
@@ -105,7 +120,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="hold the torque over each RK4 step (default: controller at every stage)",
     )
-    p.add_argument("--out", type=Path, default=Path("results"), help="output directory (default results/)")
+    p.add_argument("--out", type=_out, default=Path("results"), help="output directory (default results/)")
     p.add_argument("--bench", action="store_true", help="time the controllers, an RK4 step and raw Pinocchio calls")
     p.add_argument(
         "--bench-scaling",
@@ -142,6 +157,8 @@ def _configuration(values: tuple[float, ...] | None, name: str, robot: Robot) ->
             f"--{name} has {len(values)} values for the {robot.nv} joint coordinates of {robot.name} "
             f"({', '.join(robot.joint_names)}); give {robot.nv}"
         )
+    for warning in check_configuration(robot.model, values, f"--{name}"):
+        print(f"gvc-sim: warning: {warning}", file=sys.stderr)
     return tuple(from_coordinates(robot.model, values).tolist())
 
 
@@ -185,6 +202,11 @@ def apply_scenario_file(args: argparse.Namespace, parser: argparse.ArgumentParse
         import tomllib
     except ModuleNotFoundError:  # Python 3.10
         import tomli as tomllib
+    if path.exists() and not path.is_dir():
+        try:
+            check_input_file(path, "TOML file of options")  # not a device or a FIFO, not huge
+        except ValueError as exc:
+            raise UsageError(f"--scenario {exc}") from None
     try:
         table = tomllib.loads(path.read_text())
     except FileNotFoundError:
@@ -193,6 +215,10 @@ def apply_scenario_file(args: argparse.Namespace, parser: argparse.ArgumentParse
         raise UsageError(f"--scenario {path}: is a directory; give a TOML file of options") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise UsageError(f"--scenario {path}: not valid TOML ({exc}); fix the file") from None
+    except (RecursionError, MemoryError) as exc:  # e.g. 100000 nested arrays
+        raise UsageError(
+            f"--scenario {path}: not readable ({type(exc).__name__}: nested too deep or too large); fix the file"
+        ) from None
     skip = ("help", "scenario", "list_robots", "bench_scaling", "view_loops")  # not run settings
     actions = {a.dest: a for a in parser._actions if a.dest not in skip}
     by_name = {next((s[2:] for s in a.option_strings if s.startswith("--")), a.dest): a for a in actions.values()}

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import platform
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -21,7 +22,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from .robot import Robot
+from .gvc import ORDERINGS
+from .robot import Robot, check_input_file
 from .scenario import CONTROLLERS, Scenario
 from .simulate import SimulationResult, read_csv
 
@@ -138,30 +140,104 @@ class RunRecord:
         return out
 
 
+def _is_number(value: Any) -> bool:
+    """A finite JSON number (a boolean is not a number)."""
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _check_scenario(p: Path, d: dict[str, Any]) -> None:
+    """Types and shapes of the recorded scenario: start and goal lists of finite numbers of one
+    length; kd, lam, offset a number or a list (lists of one length, one per joint velocity, at
+    most the number of coordinates); t_f, duration, dt positive numbers; ordering a string;
+    sampled a boolean."""
+
+    def bad(key: str, want: str) -> ValueError:
+        return ValueError(
+            f"{p}: bad scenario: {key} must be {want}, got {d[key]!r:.60}; give the summary.json of a run"
+        )
+
+    for key in ("start", "goal"):
+        if key in d and not (isinstance(d[key], list) and d[key] and all(_is_number(x) for x in d[key])):
+            raise bad(key, "a list of numbers (finite, one per coordinate)")
+    if isinstance(d.get("start"), list) and isinstance(d.get("goal"), list) and len(d["start"]) != len(d["goal"]):
+        raise ValueError(
+            f"{p}: bad scenario: start has {len(d['start'])} coordinates and goal {len(d['goal'])}; "
+            "give the summary.json of a run"
+        )
+    lengths = {}
+    for key in ("kd", "lam", "offset"):
+        if key not in d:
+            continue
+        value = d[key]
+        if isinstance(value, list):
+            if not (value and all(_is_number(x) for x in value)):
+                raise bad(key, "a number or a non-empty list of finite numbers")
+            lengths[key] = len(value)
+        elif not _is_number(value):
+            raise bad(key, "a number or a list of finite numbers")
+    if len(set(lengths.values())) > 1:
+        shown = ", ".join(f"{k} {n}" for k, n in lengths.items())
+        raise ValueError(f"{p}: bad scenario: lists of different lengths ({shown}); give one value per joint")
+    nq = len(d["start"]) if isinstance(d.get("start"), list) else None
+    if lengths and nq is not None and max(lengths.values()) > nq:
+        raise ValueError(
+            f"{p}: bad scenario: {max(lengths.values())} values per joint for {nq} coordinates; give one per joint"
+        )
+    for key in ("t_f", "duration", "dt"):
+        if key in d and not (_is_number(d[key]) and d[key] > 0):
+            raise bad(key, "a positive number")
+    if "ordering" in d and d["ordering"] not in ORDERINGS:
+        raise bad("ordering", f"one of {', '.join(ORDERINGS)}")
+    if "sampled" in d and not isinstance(d["sampled"], bool):
+        raise bad("sampled", "true or false")
+
+
 def read_summary(path: str | Path) -> RunRecord:
     """Read a summary.json written by :func:`write_results` (or a results directory holding one).
 
-    Raises ``ValueError`` with a one-line message when the file is missing or malformed.
+    Raises ``ValueError`` with a one-line message naming the file and the key when the file is
+    missing, not a regular file, too large, not JSON (or nested too deep), or when a field has
+    the wrong type or shape (booleans are not numbers; start, goal, kd, lam, offset consistent
+    with each other; strings where strings belong).
     """
     p = Path(path)
     if p.is_dir():
         p = p / SUMMARY
-    if not p.is_file():
+    if not p.exists():
         raise ValueError(f"{p}: no such file; give the summary.json of a gvc-sim run")
+    check_input_file(p, "summary.json of a gvc-sim run")
     try:
         doc = json.loads(p.read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{p}: not valid JSON ({exc}); give the summary.json of a gvc-sim run") from None
+    except (RecursionError, MemoryError) as exc:
+        raise ValueError(
+            f"{p}: not readable ({type(exc).__name__}: nested too deep or too large); give the summary.json of a run"
+        ) from None
+    except OSError as exc:
+        raise ValueError(f"{p}: cannot be read ({exc.strerror or exc}); give the summary.json of a run") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("scenario"), dict) or not isinstance(doc.get("robot"), str):
         raise ValueError(f"{p}: lacks 'robot' or 'scenario'; give the summary.json of a gvc-sim run")
+    if not doc["robot"].strip():
+        raise ValueError(f"{p}: 'robot' is empty; give the summary.json of a gvc-sim run")
+    for key in ("robot_resolved", "robot_sha256", "robot_name", "command"):
+        if doc.get(key) is not None and not isinstance(doc[key], str):
+            raise ValueError(f"{p}: {key!r} must be a string, got {doc[key]!r:.60}")
+    versions_ = doc.get("versions") or {}
+    if not (isinstance(versions_, dict) and all(isinstance(v, str) for v in versions_.values())):
+        raise ValueError(f"{p}: 'versions' must be a table of package versions (strings), got {versions_!r:.60}")
+    _check_scenario(p, doc["scenario"])
     try:
         scenario = Scenario.from_dict(doc["scenario"])
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{p}: bad scenario: {exc}") from None
     lock = doc.get("lock") or []
     if not (isinstance(lock, list) and all(isinstance(x, str) for x in lock)):
-        raise ValueError(f"{p}: 'lock' must be a list of joint names, got {lock!r}")
-    controllers = tuple(doc.get("controllers") or CONTROLLERS)
+        raise ValueError(f"{p}: 'lock' must be a list of joint names, got {lock!r:.60}")
+    controllers = doc.get("controllers") or CONTROLLERS
+    if not (isinstance(controllers, list | tuple) and all(isinstance(c, str) for c in controllers)):
+        raise ValueError(f"{p}: 'controllers' must be a list of controller names, got {controllers!r:.60}")
+    controllers = tuple(controllers)
     bad = [c for c in controllers if c not in CONTROLLERS]
     if bad:
         raise ValueError(f"{p}: unknown controller(s) {', '.join(map(str, bad))}; known: {', '.join(CONTROLLERS)}")
@@ -172,7 +248,7 @@ def read_summary(path: str | Path) -> RunRecord:
         robot_sha256=doc.get("robot_sha256"),
         scenario=scenario,
         controllers=controllers,
-        versions=dict(doc.get("versions") or {}),
+        versions=dict(versions_),
         lock=tuple(lock),
         doc=doc,
     )

@@ -91,10 +91,12 @@ def _fail(path: Path | str, message: str) -> RobotError:
     return RobotError(f"{path}: {message}")
 
 
-def check_input_file(path: Path | str, what: str = "file", limit: int = MAX_FILE_BYTES) -> Path:
+def check_input_file(path: Path | str, what: str = "file", limit: int | None = None) -> Path:
     """``path`` if it names a regular file of at most ``limit`` bytes; else raise ValueError
     (:class:`RobotError`), without opening it: a directory, a device (/dev/zero), a FIFO or a
-    huge file is refused before a byte is read. ``what`` names the file in the fix."""
+    huge file is refused before a byte is read. ``what`` names the file in the fix; ``limit``
+    defaults to MAX_FILE_BYTES."""
+    limit = MAX_FILE_BYTES if limit is None else limit
     p = Path(path)
     if not str(path).strip():
         raise RobotError(f"the {what} path is empty; give the path of a {what}")
@@ -128,11 +130,11 @@ def _read_xml(path: Path):
         raw = path.read_bytes()
     except OSError as exc:
         raise _fail(path, f"cannot be read ({exc.strerror or exc}); give a readable URDF file") from None
-    if not raw.strip():
-        raise _fail(path, "the file is empty; give a URDF file with a <robot> element")
     text = raw.lstrip()
-    if text.startswith(b"\xef\xbb\xbf"):
+    if text.startswith(b"\xef\xbb\xbf"):  # a byte-order mark
         text = text[3:].lstrip()
+    if not text:
+        raise _fail(path, "the file is empty; give a URDF file with a <robot> element")
     if not text.startswith(b"<"):
         raise _fail(path, "is not XML (it does not start with '<'); give a URDF file, an XML <robot> description")
     try:
@@ -313,7 +315,7 @@ def _check_tree(path: Path, root) -> None:
         while link in parent_of:
             link = parent_of[link][0]
             if link in seen:
-                cycle = seen[seen.index(link) :]
+                cycle = seen[seen.index(link) :][::-1]  # parent to child
                 joints_in = [parent_of[x][1] for x in cycle]
                 raise _fail(
                     path,

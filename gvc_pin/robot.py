@@ -693,7 +693,8 @@ def _reference_configuration(model: pin.Model, srdf: Path) -> tuple[np.ndarray, 
         if name not in movable:
             continue  # a fixed or locked joint: Pinocchio skips it too
         tokens = (value or "").split()
-        if not tokens or not all(_NUMBER.fullmatch(t) and math.isfinite(float(t)) for t in tokens):
+        count = model.joints[model.getJointId(name)].nv  # one angle or length per (1-dof) joint
+        if len(tokens) != count or not all(_NUMBER.fullmatch(t) and math.isfinite(float(t)) for t in tokens):
             return q_ref, [
                 f"{srdf}: group_state {state.get('name')!r} joint {name!r} value={value!r} is not a finite number"
                 f"{fallback}"
@@ -706,8 +707,8 @@ def _reference_configuration(model: pin.Model, srdf: Path) -> tuple[np.ndarray, 
             error = exc
     if error is not None:
         return q_ref, [f"{srdf}: reference configuration not read ({_reason(noise, error)}){fallback}"]
-    configurations = dict(model.referenceConfigurations)  # a map of name -> configuration
-    q = configurations.get(state.get("name"))
+    name = state.get("name")
+    q = model.referenceConfigurations[name] if name in model.referenceConfigurations else None
     if q is None or len(q) != model.nq or not np.all(np.isfinite(q)):
         reason = _reason(noise) if noise else "no configuration read"
         return q_ref, [f"{srdf}: group_state {state.get('name')!r} not read ({reason}){fallback}"]

@@ -14,8 +14,8 @@ from _robot_urdfs import INERTIA, joint, link, robot, two_link, write
 
 from gvc_pin.cli import main
 from gvc_pin.plots import figure2
-from gvc_pin.robot import list_stock_robots, load_robot
-from gvc_pin.scenario import Scenario, default_scenario, make_controller, run
+from gvc_pin.robot import check_configuration, is_paper_arm, list_stock_robots, load_robot
+from gvc_pin.scenario import Scenario, default_scenario, make_controller, paper_scenario, run
 from gvc_pin.simulate import simulate
 
 PAPER_ARM = str(Path(__file__).resolve().parents[1] / "robots" / "yasukawa.urdf")
@@ -297,3 +297,188 @@ def test_figure_2_shows_joint_angles_of_a_continuous_joint(tmp_path):
     angles = [line for line in a.get_lines() if line.get_linestyle() == "-" and len(line.get_xdata()) > 2]
     assert len(angles) == 2
     np.testing.assert_allclose([line.get_ydata()[-1] for line in angles], [2 * np.pi - 5.6, 0.8], atol=1e-6)
+
+
+# --- the paper's arm by its content -----------------------------------------------------------
+
+
+def _paper_arm_text(**changes: str) -> str:
+    text = Path(PAPER_ARM).read_text()
+    for old, new in changes.items():
+        assert old in text
+        text = text.replace(old, new, 1)
+    return text
+
+
+@pytest.mark.parametrize(
+    ("name", "changes"),
+    [
+        ("yasukawa.urdf", {}),
+        ("another_name.urdf", {}),
+        ("renamed.urdf", {'<robot name="yasukawa">': '<robot name="my_arm">'}),
+        ("display.urdf", {'<cylinder radius="0.10" length="0.50"/>': '<cylinder radius="0.2" length="0.9"/>'}),
+    ],
+)
+def test_a_copy_of_the_paper_arm_gets_the_paper_scenario(tmp_path, name, changes):
+    r = load_robot(write(tmp_path, _paper_arm_text(**changes), name))
+    assert is_paper_arm(r.model)
+    assert default_scenario(r) == paper_scenario()
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {'<mass value="35"/>': '<mass value="36"/>'},  # link 3 heavier
+        {'<origin xyz="0.4318 0 0" rpy="0 0 0"/>': '<origin xyz="0.5 0 0" rpy="0 0 0"/>'},  # a2 longer
+        {'ixx="0.14"': 'ixx="0.15"'},  # link 2's inertia
+        {
+            '<axis xyz="0 0 1"/>\n    <limit': '<axis xyz="0 0 1"/>\n    <dynamics damping="0.5"/>\n    <limit'
+        },  # damping
+        {'lower="-6.2832" upper="6.2832"': 'lower="-3" upper="3"'},  # limits of joint 1
+    ],
+)
+def test_another_arm_named_yasukawa_gets_the_default_scenario(tmp_path, changes):
+    r = load_robot(write(tmp_path, _paper_arm_text(**changes), "yasukawa.urdf"))
+    assert r.name == "yasukawa" and r.nv == 3
+    assert not is_paper_arm(r.model)
+    sc = default_scenario(r)
+    assert sc != paper_scenario()
+    np.testing.assert_allclose(sc.start, np.clip(np.zeros(3), r.model.lowerPositionLimit, r.model.upperPositionLimit))
+
+
+def test_a_three_link_arm_named_yasukawa_is_not_the_paper_arm(tmp_path):
+    text = robot(
+        link("base", None),
+        joint("j1", "base", "l1", axis="0 0 1"),
+        link("l1"),
+        joint("j2", "l1", "l2"),
+        link("l2"),
+        joint("j3", "l2", "l3"),
+        link("l3"),
+        name="yasukawa",
+    )
+    r = load_robot(write(tmp_path, text, "yasukawa.urdf"))
+    assert not is_paper_arm(r.model)
+    np.testing.assert_allclose(default_scenario(r).start, np.zeros(3))
+
+
+# --- the SRDF beside a URDF: its reference configuration ---------------------------------------
+
+
+def _srdf(*states: tuple[str, dict[str, str]]) -> str:
+    body = "".join(
+        f'<group_state name="{name}" group="arm">'
+        + "".join(f'<joint name="{j}" value="{v}"/>' for j, v in values.items())
+        + "</group_state>"
+        for name, values in states
+    )
+    return f'<?xml version="1.0"?>\n<robot name="test_arm"><group name="arm"/>{body}</robot>\n'
+
+
+def test_the_srdf_reference_configuration_is_the_start(tmp_path, capfd):
+    path = write(tmp_path, two_link())
+    write(tmp_path, _srdf(("home", {"j1": "0.4", "j2": "-0.7"})), "arm.srdf")
+    r = load_robot(path)
+    np.testing.assert_allclose(r.q_reference, [0.4, -0.7])
+    assert not r.warnings
+    np.testing.assert_allclose(default_scenario(r).start, [0.4, -0.7])
+    out = tmp_path / "out"
+    assert main([str(path), "--duration", "0.05", "--out", str(out), "--no-plots", "-q"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    np.testing.assert_allclose(summary["scenario"]["start"], [0.4, -0.7])
+    for controller in ("classical", "gvc"):  # the run starts at rest at start + 0.2 rad
+        cols = read_columns(out / f"{controller}.csv")
+        np.testing.assert_allclose([cols["q_1"][0], cols["q_2"][0]], [0.6, -0.5], atol=1e-12)
+    assert capfd.readouterr().err == ""
+
+
+def test_the_first_group_state_of_the_file_is_the_reference(tmp_path):
+    """Pinocchio keeps group states in a map sorted by name ('aaa' first); the file's order wins."""
+    path = write(tmp_path, two_link())
+    write(tmp_path, _srdf(("zzz", {"j1": "1.0", "j2": "0.5"}), ("aaa", {"j1": "-1.0", "j2": "0"})), "arm.srdf")
+    np.testing.assert_allclose(load_robot(path).q_reference, [1.0, 0.5])
+
+
+def test_a_continuous_joint_in_the_srdf(tmp_path):
+    path = write(tmp_path, two_link(kind1="continuous", axis1="0 0 1"))
+    write(tmp_path, _srdf(("home", {"j1": "2.0", "j2": "0.3"})), "arm.srdf")
+    r = load_robot(path)
+    np.testing.assert_allclose(r.q_reference, [np.cos(2.0), np.sin(2.0), 0.3], atol=1e-12)
+
+
+@pytest.mark.parametrize("value", ["abc", "nan", "", "1e999", "0.1 0.2"])
+def test_an_srdf_value_that_cannot_be_read_is_a_warning_and_neutral(tmp_path, capfd, value):
+    path = write(tmp_path, two_link())
+    srdf = write(tmp_path, _srdf(("home", {"j1": "0.4", "j2": value})), "arm.srdf")
+    r = load_robot(path)
+    np.testing.assert_array_equal(r.q_reference, pin.neutral(r.model))
+    notes = [w for w in r.warnings if w.startswith(f"{srdf}: ")]
+    assert len(notes) == 1 and "'j2'" in notes[0] and "neutral configuration" in notes[0]
+    assert capfd.readouterr().err == ""  # Pinocchio's 'Could not read joint config' is captured
+
+
+@pytest.mark.parametrize("text", ["<robot><group_state name='home'>", "not xml at all", ""])
+def test_an_srdf_that_is_not_xml_is_a_warning_and_neutral(tmp_path, text):
+    path = write(tmp_path, two_link())
+    write(tmp_path, text, "arm.srdf")
+    r = load_robot(path)
+    np.testing.assert_array_equal(r.q_reference, pin.neutral(r.model))
+    assert any("arm.srdf: reference configuration not read" in w for w in r.warnings)
+
+
+# --- check_configuration: --start and --goal against the limits ---------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kind", "values", "expected"),
+    [
+        ("revolute", (3.5, 0.0), ["joint 'j1' = 3.5 rad is outside its limits [-3, 3] rad"]),
+        ("revolute", (0.0, -3.01), ["joint 'j2' = -3.01 rad is outside its limits [-3, 3] rad"]),
+        ("revolute", (3.0, -3.0), []),  # on the limits
+        ("prismatic", (5.0, 4.0), ["joint 'j1' = 5 m is outside", "joint 'j2' = 4 rad is outside"]),
+        ("continuous", (50.0, 0.0), []),  # no limits, a plausible angle
+    ],
+)
+def test_check_configuration_warns_outside_the_limits(tmp_path, kind, values, expected):
+    r = load_robot(write(tmp_path, two_link(kind1=kind, axis1="0 0 1")))
+    warnings = check_configuration(r.model, np.array(values), "--start")
+    assert len(warnings) == len(expected)
+    for w, e in zip(warnings, expected, strict=True):
+        assert w.startswith(f"--start: {e}")
+
+
+@pytest.mark.parametrize(
+    ("kind", "values", "expected"),
+    [
+        ("revolute", (101.0, 0.0), "joint 'j1' = 101 rad is absurd (beyond 100 rad)"),
+        ("continuous", (0.0, -1e6), "joint 'j2' = -1e+06 rad is absurd"),
+        ("continuous", (1e3, 0.0), "joint 'j1' = 1000 rad is absurd"),
+        ("prismatic", (150.0, 0.0), "joint 'j1' = 150 m is absurd (beyond 100 m)"),
+    ],
+)
+def test_check_configuration_refuses_absurd_values(tmp_path, kind, values, expected):
+    r = load_robot(write(tmp_path, two_link(kind1=kind, axis1="0 0 1")))
+    with pytest.raises(ValueError, match=r"^--goal: ") as info:
+        check_configuration(r.model, np.array(values), "--goal")
+    assert expected in str(info.value)
+
+
+def test_check_configuration_of_a_configuration_vector(tmp_path):
+    """A configuration (size nq: cos, sin of a continuous joint) is read as such."""
+    r = load_robot(write(tmp_path, two_link(kind1="continuous", axis1="0 0 1")))
+    q = pin.integrate(r.model, pin.neutral(r.model), np.array([1.0, 3.5]))
+    assert len(q) == 3
+    (w,) = check_configuration(r.model, q, "start")
+    assert w.startswith("start: joint 'j2' = 3.5 rad is outside its limits [-3, 3] rad")
+
+
+def test_start_outside_the_limits_is_a_cli_warning(tmp_path, capsys):
+    path = write(tmp_path, two_link())
+    out = tmp_path / "out"
+    argv = [str(path), "--start", "3.5,0", "--goal", "0,0", "--duration", "0.05", "--out", str(out), "--no-plots", "-q"]
+    assert main(argv) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert any(line.startswith("gvc-sim: warning: --start: joint 'j1' = 3.5 rad is outside") for line in err)
+    assert main([str(path), "--goal", "0,200", "--out", str(out), "-q"]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith("gvc-sim: error: --goal: joint 'j2' = 200 rad is absurd")

@@ -195,3 +195,127 @@ def test_integer_offset_is_written(tmp_path):
 
     write_results(tmp_path, robot, sc, run(robot, sc), {})
     assert read_summary(tmp_path / "summary.json").scenario == sc
+
+
+# --- summary.json: types and shapes ------------------------------------------------------------
+
+
+def _set(path: str, value):
+    """A change to a summary document: set the value at a dotted key path."""
+
+    def change(doc):
+        *parents, last = path.split(".")
+        target = doc
+        for key in parents:
+            target = target[key]
+        target[last] = value
+
+    return change
+
+
+@pytest.mark.parametrize(
+    ("change", "expected"),
+    [
+        (_set("scenario.start", [True, 0.0, 0.0]), "start must be a list of numbers"),
+        (_set("scenario.start", ["1", 0.0, 0.0]), "start must be a list of numbers"),
+        (_set("scenario.goal", []), "goal must be a list of numbers"),
+        (_set("scenario.goal", [0.0, 0.0]), "start has 3 coordinates and goal 2"),
+        (_set("scenario.goal", [0.0, float("nan"), 0.0]), "goal must be a list of numbers"),
+        (_set("scenario.kd", True), "kd must be a number or a list"),
+        (_set("scenario.kd", "9"), "kd must be a number or a list"),
+        (_set("scenario.lam", [12.0, None, 12.0]), "lam must be a number or a non-empty list"),
+        (
+            lambda d: (_set("scenario.kd", [9.0, 9.0])(d), _set("scenario.lam", [12.0] * 3)(d)),
+            "lists of different lengths (kd 2, lam 3)",
+        ),
+        (_set("scenario.offset", [0.1] * 5), "5 values per joint for 3 coordinates"),
+        (_set("scenario.dt", True), "dt must be a positive number"),
+        (_set("scenario.dt", -0.005), "dt must be a positive number"),
+        (_set("scenario.duration", "3"), "duration must be a positive number"),
+        (_set("scenario.t_f", None), "t_f must be a positive number"),
+        (_set("scenario.sampled", "yes"), "sampled must be true or false"),
+        (_set("scenario.ordering", 3), "ordering must be one of loduha-ravani"),
+        (_set("scenario.ordering", "random"), "ordering must be one of"),
+        (_set("robot", 5), "lacks 'robot' or 'scenario'"),
+        (_set("robot", ""), "'robot' is empty"),
+        (_set("robot_sha256", 12), "'robot_sha256' must be a string"),
+        (_set("robot_resolved", ["a"]), "'robot_resolved' must be a string"),
+        (_set("lock", [1]), "'lock' must be a list of joint names"),
+        (_set("controllers", "gvc"), "'controllers' must be a list of controller names"),
+        (_set("controllers", [{"a": 1}]), "'controllers' must be a list of controller names"),
+        (_set("versions", ["pin"]), "'versions' must be a table"),
+        (_set("versions", {"pin": 3}), "'versions' must be a table"),
+    ],
+)
+def test_summary_fields_are_type_and_shape_checked(paper_summary, capsys, change, expected):
+    import json
+
+    doc = json.loads(paper_summary.read_text())
+    change(doc)
+    paper_summary.write_text(json.dumps(doc))
+    line = one_error_line(capsys, "--from", str(paper_summary), "--out", str(paper_summary.parent / "again"))
+    assert line.startswith(f"gvc-sim: error: {paper_summary}: ") and expected in line, line
+
+
+@pytest.mark.parametrize("text", ["[" * 100000 + "]" * 100000, '{"a":' * 50000 + "1" + "}" * 50000])
+def test_a_deeply_nested_summary_is_one_line(tmp_path, capsys, text):
+    path = tmp_path / "summary.json"
+    path.write_text(text)
+    line = one_error_line(capsys, "--from", str(path))
+    assert line.startswith(f"gvc-sim: error: {path}: ") and "nested too deep" in line
+
+
+@pytest.mark.parametrize(
+    "text", ["kd = " + "[" * 100000 + "]" * 100000 + "\n", "a = " + "{b = " * 30000 + "1" + "}" * 30000 + "\n"]
+)
+def test_a_deeply_nested_scenario_file_is_one_line(tmp_path, capsys, text):
+    path = tmp_path / "deep.toml"
+    path.write_text(text)
+    line = one_error_line(capsys, PAPER_ARM, "--scenario", str(path))
+    assert line.startswith(f"gvc-sim: error: --scenario {path}: ")
+
+
+@pytest.mark.parametrize("option", ["--scenario", "--from"])
+def test_a_device_or_fifo_as_a_file_option_is_refused_without_reading(tmp_path, capsys, option):
+    import os
+
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    for path in ("/dev/zero", str(fifo)):
+        line = one_error_line(capsys, PAPER_ARM, option, path)
+        assert f"{path}: is not a regular file" in line
+
+
+# --- Pinocchio's own output never reaches the user -----------------------------------------------
+
+
+def test_pinocchio_parser_lines_go_into_the_one_error(tmp_path, capfd):
+    """Past the validation, urdfdom prints 'Error: ...' lines to fd 2 itself; they are captured and
+    the first one is the reason in the error."""
+    from gvc_pin.robot import RobotError, _load_file
+
+    text = two_link().replace('<limit lower="-3" upper="3" effort="100" velocity="10"/>', "", 1)
+    path = write(tmp_path, text)
+    with pytest.raises(RobotError) as info:
+        _load_file(path)  # Pinocchio alone (validate_urdf would refuse it first)
+    assert "Joint [j1] is of type REVOLUTE but it does not specify limits" in str(info.value)
+    assert capfd.readouterr() == ("", "")
+
+
+@pytest.mark.parametrize("case", ["srdf", "start-outside", "flat-limits"])
+def test_subprocess_warnings_only_gvc_sim_lines(tmp_path, case):
+    path = write(tmp_path, two_link())
+    argv = [str(path)]
+    if case == "srdf":
+        (tmp_path / "arm.srdf").write_text(
+            '<robot name="a"><group_state name="h" group="g"><joint name="j1" value="abc"/></group_state></robot>'
+        )
+    elif case == "start-outside":
+        argv += ["--start", "3.5,0"]
+    else:
+        path.write_text(two_link().replace('lower="-3" upper="3"', 'lower="0" upper="0"', 1))
+    proc = run_cli(*argv, "--duration", "0.05", "--no-plots", "-q", "--out", str(tmp_path / "out"))
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stderr.splitlines()
+    assert lines and all(line.startswith("gvc-sim: warning: ") for line in lines), lines
+    assert proc.stdout == ""

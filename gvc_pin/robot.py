@@ -115,13 +115,21 @@ def check_input_file(path: Path | str, what: str = "file", limit: int | None = N
     return p
 
 
+def _is(test, failed: bool = False) -> bool:
+    """``test()`` of a path, or ``failed`` when the name cannot be looked up at all (too long, say)."""
+    try:
+        return bool(test())
+    except (OSError, ValueError):
+        return failed
+
+
 def _read_xml(path: Path):
     """The root element of an existing, non-empty, well-formed XML file."""
     from lxml import etree
 
-    if not path.exists() and not path.is_symlink():
+    if not _is(path.exists) and not _is(path.is_symlink):
         raise _fail(path, "no such file; give the path of a URDF file or a stock robot name (gvc-sim --list-robots)")
-    if path.is_dir():
+    if _is(path.is_dir):
         urdfs = sorted(p.name for p in path.glob("*.urdf"))
         hint = f" (it holds {', '.join(urdfs[:3])})" if urdfs else ""
         raise _fail(path, f"is a directory, not a URDF file; give the .urdf file inside it{hint}")
@@ -840,8 +848,8 @@ def load_robot(spec: str | Path, lock: Sequence[str] = ()) -> Robot:
         raise RobotError("the robot is empty; give a URDF path or a stock robot name (gvc-sim --list-robots)")
     path = Path(text)
     path_like = text.endswith((".urdf", ".xml")) or "/" in text or "\\" in text
-    looks_like_file = path.exists() or path_like
-    if not path.is_file() and not path_like and text in _stock_loaders():  # a stock name wins over a directory
+    looks_like_file = _is(path.exists) or path_like
+    if not _is(path.is_file) and not path_like and text in _stock_loaders():  # a stock name wins over a directory
         model, visual, collision, q_ref, source = _load_stock(text)
         label = f"{text} ({Path(source).name})"  # messages name the stock robot, not its long path
         try:

@@ -551,3 +551,8 @@ def test_unresolvable_mesh_is_a_warning_not_an_error(tmp_path, capfd):
     assert r.nv == 2 and any(reason(w, path).startswith("geometry not loaded") and "m.stl" in w for w in r.warnings)
     out, err = capfd.readouterr()
     assert (out, err) == ("", "")  # Pinocchio's own lines (fd 1 and 2) do not reach the user
+
+
+@pytest.mark.parametrize("spec", ["x" * 5000, "x" * 5000 + ".urdf", "/" + "y/" * 3000 + "arm.urdf", "a\x00b.urdf"])
+def test_a_name_the_system_cannot_look_up_is_one_line(spec):
+    assert "no such file" in error_of(spec)

@@ -60,15 +60,13 @@ def _positive(text: str) -> float:
 
 def _robot(text: str) -> str:
     if not text.strip():
-        raise argparse.ArgumentTypeError(
-            "ROBOT is empty; give a URDF file or a stock robot name (gvc-sim --list-robots)"
-        )
+        raise argparse.ArgumentTypeError("empty; give a URDF file or a stock robot name (gvc-sim --list-robots)")
     return text
 
 
 def _out(text: str) -> Path:
     if not text.strip():
-        raise argparse.ArgumentTypeError("--out is empty; give an output directory, e.g. --out results")
+        raise argparse.ArgumentTypeError("empty; give an output directory, e.g. --out results")
     return Path(text)
 
 

@@ -100,11 +100,11 @@ def test_a_huge_file_is_refused_without_reading_it(tmp_path):
 @pytest.mark.parametrize("spec", ["", " ", "\t"])
 def test_an_empty_robot_is_refused(spec, capsys):
     assert "the robot is empty" in error_of(spec)
-    assert "ROBOT is empty" in cli_error(capsys, spec)
+    assert "argument robot: empty; give a URDF file" in cli_error(capsys, spec)
 
 
 def test_an_empty_out_is_refused(capsys):
-    assert "--out is empty" in cli_error(capsys, str(PAPER_ARM), "--out", "")
+    assert "argument --out: empty; give an output directory" in cli_error(capsys, str(PAPER_ARM), "--out", "")
 
 
 @pytest.mark.parametrize(

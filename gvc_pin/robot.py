@@ -623,9 +623,19 @@ def _load_stock(name: str) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryMo
 
 
 def _first_line(exc: Exception) -> str:
-    """The first line of an exception's message (Pinocchio's can run to many lines)."""
-    text = str(exc).strip()
-    return text.splitlines()[0] if text else type(exc).__name__
+    """The gist of an exception's message in one line: Pinocchio's run to many lines, and its C++
+    exceptions start with the source file (``From file: ...``), so their ``message:`` line (and
+    the line after it, the loader's reason) is taken when there is one, else the first line."""
+    lines = [x.strip() for x in str(exc).strip().splitlines() if x.strip()]
+    if not lines:
+        return type(exc).__name__
+    for i, line in enumerate(lines):
+        if line.startswith("message:"):
+            gist = [line.removeprefix("message:").strip()]
+            if i + 1 < len(lines) and not lines[i + 1].startswith("Hint"):
+                gist.append(lines[i + 1])
+            return ": ".join(x.rstrip(".") for x in gist if x)
+    return lines[0]
 
 
 @contextlib.contextmanager

@@ -556,3 +556,16 @@ def test_unresolvable_mesh_is_a_warning_not_an_error(tmp_path, capfd):
 @pytest.mark.parametrize("spec", ["x" * 5000, "x" * 5000 + ".urdf", "/" + "y/" * 3000 + "arm.urdf", "a\x00b.urdf"])
 def test_a_name_the_system_cannot_look_up_is_one_line(spec):
     assert "no such file" in error_of(spec)
+
+
+@pytest.mark.parametrize("mesh", ["garbage.stl", "/dev/zero", "."])
+def test_an_unreadable_mesh_is_a_warning_with_the_loader_reason(tmp_path, capfd, mesh):
+    (tmp_path / "garbage.stl").write_bytes(b"\x00\x01 not a mesh" * 10)
+    filename = str(tmp_path / mesh) if not mesh.startswith("/") else mesh
+    text = two_link().replace(
+        '<link name="l2">', f'<link name="l2"><visual><geometry><mesh filename="{filename}"/></geometry></visual>'
+    )
+    path = write(tmp_path, text)
+    (note,) = [reason(w, path) for w in load_robot(path).warnings if "geometry" in w]
+    assert note.startswith("geometry not loaded (Could not load resource") and "From file" not in note
+    assert capfd.readouterr() == ("", "")

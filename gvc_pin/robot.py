@@ -150,6 +150,8 @@ def _read_xml(path: Path):
     except etree.XMLSyntaxError as exc:
         line = exc.lineno or (exc.position[0] if exc.position else "?")
         reason = str(exc.msg).split(", line")[0]
+        if "prefix xacro" in reason:  # a xacro file that does not even declare its namespace
+            raise _fail(path, f"unprocessed xacro at line {line} ({reason}); {_XACRO_FIX}") from None
         raise _fail(path, f"malformed XML at line {line}: {reason}; fix the XML (is a tag left unclosed?)") from None
     except (ValueError, MemoryError, RecursionError) as exc:  # e.g. a NUL byte in a string
         raise _fail(path, f"not readable as XML ({type(exc).__name__}: {exc}); give a URDF file") from None
@@ -159,13 +161,13 @@ def _inertia_matrix(inertial) -> np.ndarray:
     return np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)), dtype=float)
 
 
-_XACRO_NS = "http://www.ros.org/wiki/xacro"
+_XACRO_FIX = "run xacro first (xacro FILE.urdf.xacro > FILE.urdf) and give the URDF it writes"
 
 
 def _check_xacro(path: Path, root) -> None:
     """A xacro file (``xacro:`` elements or attributes, ``${...}`` or ``$(...)`` in a value) has not
     been expanded: refuse it before anything reads its unexpanded numbers."""
-    fix = "run xacro first (xacro FILE.urdf.xacro > FILE.urdf) and give the URDF it writes"
+    fix = _XACRO_FIX
     for element in root.iter():
         if not isinstance(element.tag, str):
             continue  # comments, processing instructions

@@ -222,7 +222,21 @@ _XMLNS = 'xmlns:xacro="http://www.ros.org/wiki/xacro"'
             ),
             "attribute xacro:if",
         ),
+        (
+            lambda t: t.replace('<link name="base"/>', '<link name="base"/><xacro:property name="m" value="1"/>'),
+            "(Namespace prefix xacro on property is not defined)",
+        ),
+        (
+            lambda t: t.replace(
+                'name="test_arm">', 'name="test_arm" xmlns:x="http://ros.org/wiki/xacro"><x:macro name="m"/>'
+            ),
+            "<xacro:macro>",
+        ),
         (lambda t: t.replace('<mass value="1.0"/>', '<mass value="${m}"/>', 1), "<mass value='${m}'>"),
+        (
+            lambda t: t.replace('<origin xyz="0 0 0.2"/>', '<origin xyz="0 0 $(arg z)"/>', 1),
+            "<origin xyz='0 0 $(arg z)'>",
+        ),
         (lambda t: t.replace('<mass value="1.0"/>', '<mass value="${2 * m}"/>', 1), "value='${2 * m}'"),
         (
             lambda t: t.replace(
@@ -238,7 +252,7 @@ def test_unprocessed_xacro(tmp_path, edit, expected):
     assert text != two_link()
     rest = reason_of(write(tmp_path, text, "arm.urdf.xacro"))
     assert (
-        rest.startswith("unprocessed xacro: ")
+        rest.startswith("unprocessed xacro")
         and expected in rest
         and rest.endswith("run xacro first (xacro FILE.urdf.xacro > FILE.urdf) and give the URDF it writes")
     )

@@ -37,7 +37,12 @@ _SINGULAR_PIVOT = 1e-10  # relative size of an LDLᵀ pivot of M below which M c
 
 
 class RobotError(ValueError):
-    """A robot description that cannot be simulated; the message names the problem and the fix."""
+    """A robot description that cannot be simulated; the message names the problem and the fix.
+
+    Always one line: line breaks (a link named across two lines, say) become spaces."""
+
+    def __init__(self, message: object = "") -> None:
+        super().__init__(" ".join(str(message).splitlines()))
 
 
 @dataclass(frozen=True)
@@ -257,6 +262,7 @@ def _check_elements(path: Path, root) -> None:
                 if numbers is None:
                     plural = f"{count} finite numbers separated by spaces" if count > 1 else "a finite number"
                     raise _fail(path, f"{_where(owner, chain, attribute, value)}: {why}; give {plural}")
+    _check_children(path, root)
     for element in root.findall("joint"):
         axis = element.find("axis")
         if element.get("type") in MOVABLE_JOINT_TYPES and axis is not None and axis.get("xyz") is not None:
@@ -267,6 +273,41 @@ def _check_elements(path: Path, root) -> None:
                     f"joint {element.get('name')!r} <axis xyz={axis.get('xyz')!r}>: the axis has zero length; "
                     "give the direction the joint moves along, e.g. '0 0 1'",
                 )
+
+
+_ONCE = {  # (owner tag, path below it) -> elements a URDF parser reads only the first of
+    "link": ("inertial", "inertial/origin", "inertial/mass", "inertial/inertia"),
+    "joint": ("parent", "child", "origin", "axis", "limit", "dynamics", "mimic", "safety_controller", "calibration"),
+}
+_SHAPES = ("box", "cylinder", "sphere", "mesh", "capsule")
+
+
+def _check_children(path: Path, root) -> None:
+    """An element that a link or joint has once is there at most once (a parser would read the
+    first and silently drop the others); every <geometry> holds exactly one shape."""
+    for tag, children in _ONCE.items():
+        for element in root.findall(tag):
+            for child in children:
+                found = element.findall(child)
+                if len(found) > 1:
+                    lines = ", ".join(str(e.sourceline) for e in found)
+                    raise _fail(
+                        path,
+                        f"{tag} {element.get('name')!r} has {len(found)} <{child.replace('/', '><')}> (lines {lines}); "
+                        "keep one",
+                    )
+    for element in root.findall("link"):
+        for kind in ("visual", "collision"):
+            for i, sub in enumerate(element.findall(kind), start=1):
+                geometry = sub.findall("geometry")
+                shapes = [e.tag for g in geometry for e in g if isinstance(e.tag, str)]
+                if len(geometry) != 1 or len(shapes) != 1 or shapes[0] not in _SHAPES:
+                    got = "no <geometry>" if not geometry else f"<geometry> holding {', '.join(shapes) or 'nothing'}"
+                    raise _fail(
+                        path,
+                        f"link {element.get('name')!r} <{kind}> number {i} (line {sub.sourceline}) has {got}; give "
+                        "one <geometry> with one <box>, <cylinder>, <sphere> or <mesh>",
+                    )
 
 
 JOINT_TYPES = (*MOVABLE_JOINT_TYPES, "fixed", "floating", "planar")

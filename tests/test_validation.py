@@ -27,7 +27,7 @@ def reason(message: str, path) -> str:
     prefix = f"{path}: "
     assert message.startswith(prefix), message
     rest = message[len(prefix) :]
-    assert str(path) not in rest and "\n" not in rest
+    assert str(path) not in rest and len(rest.splitlines()) == 1
     return rest
 
 
@@ -583,3 +583,57 @@ def test_an_unreadable_mesh_is_a_warning_with_the_loader_reason(tmp_path, capfd,
     (note,) = [reason(w, path) for w in load_robot(path).warnings if "geometry" in w]
     assert note.startswith("geometry not loaded (Could not load resource") and "From file" not in note
     assert capfd.readouterr() == ("", "")
+
+
+_SECOND_INERTIAL = '<inertial><mass value="5"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>'
+
+
+@pytest.mark.parametrize(
+    ("edit", "expected"),
+    [
+        (_replace_first('<link name="l1">', f'<link name="l1">{_SECOND_INERTIAL}'), "link 'l1' has 2 <inertial>"),
+        (
+            _replace_first('<mass value="1.0"/>', '<mass value="1.0"/><mass value="2"/>'),
+            "link 'l1' has 2 <inertial><mass>",
+        ),
+        (_replace_first(_INERTIAL_ORIGIN, _INERTIAL_ORIGIN * 2), "link 'l1' has 2 <inertial><origin>"),
+        (_replace_first('<axis xyz="0 1 0"/>', '<axis xyz="0 1 0"/><axis xyz="1 0 0"/>'), "joint 'j1' has 2 <axis>"),
+        (_replace_first(_LIMIT, _LIMIT * 3), "joint 'j1' has 3 <limit>"),
+        (_replace_first('<child link="l1"/>', '<child link="l1"/><child link="l2"/>'), "joint 'j1' has 2 <child>"),
+        (_replace_first(_JOINT_ORIGIN, _JOINT_ORIGIN * 2), "joint 'j1' has 2 <origin>"),
+        (
+            _replace_first('<link name="l2">', '<link name="l2"><visual><geometry/></visual>'),
+            "link 'l2' <visual> number 1 (line 7) has <geometry> holding nothing",
+        ),
+        (
+            _replace_first('<link name="l2">', '<link name="l2"><collision><origin xyz="0 0 0"/></collision>'),
+            "link 'l2' <collision> number 1 (line 7) has no <geometry>",
+        ),
+        (
+            _replace_first(
+                '<link name="l2">', '<link name="l2"><visual><geometry><cone radius="1"/></geometry></visual>'
+            ),
+            "link 'l2' <visual> number 1 (line 7) has <geometry> holding cone",
+        ),
+        (
+            _replace_first(
+                '<link name="l2">',
+                '<link name="l2"><visual><geometry><box size="1 1 1"/><sphere radius="1"/></geometry></visual>',
+            ),
+            "link 'l2' <visual> number 1 (line 7) has <geometry> holding box, sphere",
+        ),
+    ],
+)
+def test_an_element_a_parser_would_drop_or_misread(tmp_path, edit, expected):
+    """Pinocchio's parser reads the first <inertial>, <axis>, ... and drops the others silently."""
+    text = edit(two_link())
+    assert text != two_link()
+    rest = reason_of(write(tmp_path, text))
+    assert rest.startswith(expected), rest
+
+
+@pytest.mark.parametrize("name", ["j&#10;2", "j&#13;&#10;2", "a&#10;&#10;b"])
+def test_a_name_with_a_line_break_keeps_the_error_on_one_line(tmp_path, name):
+    text = two_link(mass2=None).replace('name="j2"', f'name="{name}"')
+    rest = reason_of(write(tmp_path, text))  # reason() asserts one line
+    assert rest.startswith("the mass matrix is singular")

@@ -938,7 +938,7 @@ def load_robot(spec: str | Path, lock: Sequence[str] = ()) -> Robot:
         visual_model=visual,
         collision_model=collision,
         q_reference=q_ref,
-        warnings=tuple(warnings),
+        warnings=tuple(" ".join(w.splitlines()) for w in warnings),  # one line each, whatever the names hold
         locked=tuple(lock),
     )
 

@@ -5,9 +5,14 @@ The first link of the data flow robot -> dynamics -> factorization -> controller
 * :func:`load_robot` takes a URDF path or the name of a fixed-base robot of example-robot-data
   (``"ur5"``, ``"panda"``, ...), optionally freezes some joints (``lock``), checks the model
   and returns a :class:`Robot`.
-* :func:`validate_urdf` checks a URDF file before Pinocchio sees it (yourdfpy for the
-  structure) and raises :class:`RobotError` with a one-line message naming the file, the element
-  and the fix; physically doubtful but simulable data give warnings.
+* :func:`validate_urdf` checks a URDF file before Pinocchio sees it (on the XML with lxml: every
+  number, the tree, xacro left unexpanded, limits; then yourdfpy for required elements) and
+  raises :class:`RobotError` with a one-line message naming the file, the element and the fix;
+  physically doubtful but simulable data give warnings. :func:`check_input_file` refuses a
+  directory, a device, a FIFO or a huge file before reading it.
+* :func:`check_mass_matrix` checks that M is regular, each LDLᵀ pivot on its own joint's scale.
+* :func:`is_paper_arm` recognizes the paper's arm by its content (masses, inertias, placements).
+* :func:`check_configuration` checks joint coordinates (``--start``, ``--goal``) against the limits.
 * :func:`list_stock_robots` lists the fixed-base robots of example-robot-data, from their URDF
   files only (no meshes are loaded), so it is quick.
 """
@@ -522,7 +527,8 @@ def validate_urdf(path: str | Path) -> list[str]:
     empty file, not XML, malformed XML, XML that is not a URDF (root is not ``<robot>``),
     unprocessed xacro, an unnamed link or joint, an attribute holding numbers that holds
     something else, a non-finite number or the wrong count of numbers (:data:`_NUMERIC`), a
-    movable joint's axis of zero length, two links or two joints of one name, an unknown joint
+    movable joint's axis of zero length, an element a link or joint has once given twice, a
+    <visual> or <collision> without one shape, two links or two joints of one name, an unknown joint
     type, a joint without parent or child or naming a link that does not exist or whose parent
     is its child, a link with two parent joints, a cycle, several root links, a revolute or
     prismatic joint without <limit>, a <limit> without effort or velocity, negative effort or

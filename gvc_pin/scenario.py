@@ -168,8 +168,8 @@ def stable_dt(model: pin.Model, configurations, kd: float | tuple[float, ...], d
 
 
 def default_scenario(robot: Robot) -> Scenario:
-    """The paper's scenario for the paper's arm (recognized by its content, :func:`gvc_pin.robot.is_paper_arm`,
-    not by its name); for another arm a quintic from its reference
+    """The paper's scenario for the paper's arm (recognized by its content, not its name:
+    :func:`gvc_pin.robot.is_paper_arm`); for another arm a quintic from its reference
     configuration (SRDF or neutral) to :func:`default_goal` in 1 s, with the paper's gains,
     duration and +0.2 rad start offset (clipped to the joint limits), and the paper's RK4 step
     unless :func:`stable_dt` asks for a smaller one."""

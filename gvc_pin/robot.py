@@ -134,7 +134,7 @@ def _is(test, failed: bool = False) -> bool:
 
 
 def _read_xml(path: Path):
-    """The root element of an existing, non-empty, well-formed XML file."""
+    """The root element of an existing, non-empty, well-formed XML file, and its bytes."""
     from lxml import etree
 
     if not _is(path.exists) and not _is(path.is_symlink):
@@ -156,7 +156,7 @@ def _read_xml(path: Path):
     if not text.startswith(b"<"):
         raise _fail(path, "is not XML (it does not start with '<'); give a URDF file, an XML <robot> description")
     try:
-        return etree.fromstring(raw, etree.XMLParser(resolve_entities=False, no_network=True))
+        return etree.fromstring(raw, etree.XMLParser(resolve_entities=False, no_network=True)), raw
     except etree.XMLSyntaxError as exc:
         line = exc.lineno or (exc.position[0] if exc.position else "?")
         reason = str(exc.msg).split(", line")[0]
@@ -226,6 +226,8 @@ _NUMERIC: dict[str, dict[str, int]] = {  # tag -> attribute -> how many numbers 
 def _numbers(text: str, count: int) -> tuple[list[float] | None, str]:
     """The ``count`` finite numbers of an attribute value, or (None, why not)."""
     tokens = text.split()
+    if count == 1 and text != text.strip():
+        return None, "spaces around the number (Pinocchio's parser cannot read it)"
     for token in tokens:
         if not _NUMBER.fullmatch(token):
             what = "not a finite number" if token.lower().lstrip("+-") in ("nan", "inf", "infinity") else "not a number"
@@ -237,6 +239,29 @@ def _numbers(text: str, count: int) -> tuple[list[float] | None, str]:
     if bad:
         return None, f"{bad[0]!r} overflows (not a finite number)"
     return values, ""
+
+
+_COMMENT = re.compile(rb"<!--.*?-->", re.DOTALL)
+
+
+def _check_separators(path: Path, raw: bytes) -> None:
+    """The numbers of an attribute are separated by spaces only. An XML parser turns a tab or a
+    line break inside an attribute into a space, but Pinocchio's parser (urdfdom) does not: it
+    cannot read the value and silently drops the element (an <inertial> whose origin holds a tab
+    weighs nothing), so this is checked on the file's bytes."""
+    names = b"|".join(a.encode() for a in sorted({a for spec in _NUMERIC.values() for a in spec}))
+    pattern = re.compile(rb"[\s<](" + names + rb")\s*=\s*(\"[^\"]*\"|'[^']*')")
+    text = _COMMENT.sub(lambda m: b"\n" * m.group().count(b"\n"), raw)  # keep line numbers
+    for match in pattern.finditer(text):
+        value = match.group(2)[1:-1]
+        if re.search(rb"[\t\r\n]", value):
+            line = text.count(b"\n", 0, match.start(2)) + 1
+            shown = value.decode("utf-8", "replace")
+            raise _fail(
+                path,
+                f"line {line}: {match.group(1).decode()}={shown!r} holds a tab or a line break; separate the "
+                "numbers with spaces only (Pinocchio's parser reads nothing else)",
+            )
 
 
 def _where(owner: str, chain: Sequence[str], attribute: str, value: str) -> str:
@@ -545,11 +570,12 @@ def validate_urdf(path: str | Path) -> list[str]:
     if not str(path).strip():
         raise RobotError("the robot is empty; give a URDF path or a stock robot name (gvc-sim --list-robots)")
     path = Path(path)
-    root = _read_xml(path)
+    root, raw = _read_xml(path)
     tag = root.tag if isinstance(root.tag, str) else "?"
     if tag != "robot":
         raise _fail(path, f"XML but not a URDF: the root element is <{tag}>, not <robot>; give a URDF file")
     _check_xacro(path, root)
+    _check_separators(path, raw)
     _check_elements(path, root)
     _check_tree(path, root)
     warnings = _check_joints(path, root)

@@ -154,6 +154,8 @@ def _replace_first(old: str, new: str):
         (_replace_first(_LIMIT, _LIMIT.replace('"-3"', '"low"')), "joint 'j1' <limit lower=", "'low'"),
         (_replace_first(_LIMIT, _LIMIT.replace('"100"', '"nan"')), "joint 'j1' <limit effort=", "'nan'"),
         (_replace_first(_LIMIT, _LIMIT.replace('"10"', '"Infinity"')), "joint 'j1' <limit velocity=", "'Infinity'"),
+        (_replace_first(_LIMIT, _LIMIT.replace('"100"', '"100 "')), "joint 'j1' <limit effort=", "spaces around"),
+        (_replace_first(_LIMIT, _LIMIT.replace('"-3"', '" -3"')), "joint 'j1' <limit lower=", "spaces around"),
         (_replace_first(_LIMIT, _LIMIT + '<dynamics damping="nan"/>'), "joint 'j1' <dynamics damping=", "'nan'"),
         (_replace_first(_LIMIT, _LIMIT + '<dynamics friction="1 2"/>'), "joint 'j1' <dynamics friction=", "2 numbers"),
         (_replace_first('<mass value="1.0"/>', '<mass value="nan"/>'), "link 'l1' <inertial><mass value=", "'nan'"),
@@ -184,13 +186,26 @@ def test_a_number_that_is_not_a_finite_number(tmp_path, edit, where, why):
     assert "; give " in rest
 
 
-def test_pinocchio_alone_would_drop_an_unreadable_inertial(tmp_path):
-    """Why the numbers are checked on the XML: Pinocchio's parser reads link l1 without its
-    <inertial> (mass 0) when the inertial origin is not three numbers, and reports nothing."""
-    path = write(tmp_path, two_link().replace(_INERTIAL_ORIGIN, '<origin xyz="0 0 x"/>', 1))
+@pytest.mark.parametrize(
+    ("old", "new", "expected"),
+    [
+        (_INERTIAL_ORIGIN, '<origin xyz="0 0 x"/>', "link 'l1' <inertial><origin xyz='0 0 x'>: 'x' is not a number"),
+        (_INERTIAL_ORIGIN, '<origin xyz="0\t0 0.1"/>', "line 5: xyz='0\\t0 0.1' holds a tab or a line break"),
+        (_INERTIAL_ORIGIN, '<origin xyz="0\n0 0.1"/>', "line 5: xyz='0\\n0 0.1' holds a tab or a line break"),
+        ('<mass value="1.0"/>', '<mass value="1.0 "/>', "link 'l1' <inertial><mass value='1.0 '>: spaces around"),
+        ('<mass value="1.0"/>', '<mass value="1.0\t"/>', "line 5: value='1.0\\t' holds a tab"),
+    ],
+)
+def test_pinocchio_alone_would_drop_an_unreadable_inertial(tmp_path, capfd, old, new, expected):
+    """Why the numbers are checked before Pinocchio: its parser reads link l1 without its
+    <inertial> (mass 0) when the inertial origin or mass is not what it reads (three numbers
+    separated by spaces, a number alone), prints a line on fd 2 and goes on."""
+    path = write(tmp_path, two_link().replace(old, new, 1))
     model = pin.buildModelFromUrdf(str(path))
     assert model.inertias[1].mass == 0.0  # the file says 1 kg
-    assert "'x' is not a number" in reason_of(path)
+    assert "Error:" in capfd.readouterr().err
+    assert reason_of(path).startswith(expected)
+    assert capfd.readouterr() == ("", "")  # gvc-sim's own check printed nothing
 
 
 @pytest.mark.parametrize("axis", ["0 0 0", "0.0 -0 0", "1e-300 0 0"])

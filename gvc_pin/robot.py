@@ -310,6 +310,16 @@ _ONCE = {  # (owner tag, path below it) -> elements a URDF parser reads only the
     "joint": ("parent", "child", "origin", "axis", "limit", "dynamics", "mimic", "safety_controller", "calibration"),
 }
 _SHAPES = ("box", "cylinder", "sphere", "mesh", "capsule")
+_REQUIRED = {  # tag -> attributes Pinocchio's parser needs (without them it drops the element, or the file)
+    "mass": ("value",),
+    "inertia": ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"),
+    "axis": ("xyz",),
+    "mimic": ("joint",),
+    "box": ("size",),
+    "cylinder": ("radius", "length"),
+    "sphere": ("radius",),
+    "mesh": ("filename",),
+}
 
 
 def _check_children(path: Path, root) -> None:
@@ -326,6 +336,28 @@ def _check_children(path: Path, root) -> None:
                         f"{tag} {element.get('name')!r} has {len(found)} <{child.replace('/', '><')}> (lines {lines}); "
                         "keep one",
                     )
+    for element in root:
+        if element.tag not in ("link", "joint"):
+            continue
+        owner = f"{element.tag} {element.get('name')!r}"
+        for inertial in element.findall("inertial"):
+            for child in ("mass", "inertia"):
+                if inertial.find(child) is None:
+                    raise _fail(
+                        path,
+                        f"{owner} <inertial> (line {inertial.sourceline}) has no <{child}>; give both <mass> and "
+                        "<inertia> (Pinocchio's parser drops the <inertial> otherwise)",
+                    )
+        for sub in element.iter(*_REQUIRED):
+            missing = [a for a in _REQUIRED[sub.tag] if sub.get(a) is None]
+            if missing:
+                chain = [a.tag for a in reversed(list(sub.iterancestors())) if a is not root and a is not element]
+                where = "<" + "><".join([*chain, sub.tag]) + ">"
+                raise _fail(
+                    path,
+                    f"{owner} {where} (line {sub.sourceline}) has no {', '.join(missing)} attribute; give "
+                    f"{', '.join(_REQUIRED[sub.tag])}",
+                )
     for element in root.findall("link"):
         for kind in ("visual", "collision"):
             for i, sub in enumerate(element.findall(kind), start=1):
@@ -552,7 +584,8 @@ def validate_urdf(path: str | Path) -> list[str]:
     empty file, not XML, malformed XML, XML that is not a URDF (root is not ``<robot>``),
     unprocessed xacro, an unnamed link or joint, an attribute holding numbers that holds
     something else, a non-finite number or the wrong count of numbers (:data:`_NUMERIC`), a
-    movable joint's axis of zero length, an element a link or joint has once given twice, a
+    movable joint's axis of zero length, a required element or attribute missing (an <inertial>
+    without <mass> or <inertia>, an <inertia> without izz, ...), an element a link or joint has once given twice, a
     <visual> or <collision> without one shape, two links or two joints of one name, an unknown joint
     type, a joint without parent or child or naming a link that does not exist or whose parent
     is its child, a link with two parent joints, a cycle, several root links, a revolute or

@@ -616,6 +616,26 @@ _SECOND_INERTIAL = '<inertial><mass value="5"/><inertia ixx="1" ixy="0" ixz="0" 
         (_replace_first(_LIMIT, _LIMIT * 3), "joint 'j1' has 3 <limit>"),
         (_replace_first('<child link="l1"/>', '<child link="l1"/><child link="l2"/>'), "joint 'j1' has 2 <child>"),
         (_replace_first(_JOINT_ORIGIN, _JOINT_ORIGIN * 2), "joint 'j1' has 2 <origin>"),
+        (_replace_first('<mass value="1.0"/>', ""), "link 'l1' <inertial> (line 5) has no <mass>"),
+        (_replace_first("<inertia " + INERTIA + "/>", ""), "link 'l1' <inertial> (line 5) has no <inertia>"),
+        (
+            _replace_first('<mass value="1.0"/>', "<mass/>"),
+            "link 'l1' <inertial><mass> (line 5) has no value attribute",
+        ),
+        (_replace_first(' izz="0.01"', ""), "link 'l1' <inertial><inertia> (line 5) has no izz attribute"),
+        (_replace_first(' ixy="0" ixz="0"', ""), "link 'l1' <inertial><inertia> (line 5) has no ixy, ixz attribute"),
+        (_replace_first('<axis xyz="0 1 0"/>', "<axis/>"), "joint 'j1' <axis> (line 4) has no xyz attribute"),
+        (_replace_first(_LIMIT, _LIMIT + "<mimic/>"), "joint 'j1' <mimic> (line 4) has no joint attribute"),
+        (
+            _replace_first(
+                '<link name="l2">', '<link name="l2"><visual><geometry><cylinder radius="1"/></geometry></visual>'
+            ),
+            "link 'l2' <visual><geometry><cylinder> (line 7) has no length attribute",
+        ),
+        (
+            _replace_first('<link name="l2">', '<link name="l2"><collision><geometry><mesh/></geometry></collision>'),
+            "link 'l2' <collision><geometry><mesh> (line 7) has no filename attribute",
+        ),
         (
             _replace_first('<link name="l2">', '<link name="l2"><visual><geometry/></visual>'),
             "link 'l2' <visual> number 1 (line 7) has <geometry> holding nothing",

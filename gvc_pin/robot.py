@@ -759,7 +759,11 @@ def _captured_output() -> Iterator[list[str]]:
         with contextlib.suppress(AttributeError, OSError, ValueError):
             stream.flush()
     libc = _libc()
-    saved = [os.dup(1), os.dup(2)]
+    try:
+        saved = [os.dup(1), os.dup(2)]
+    except OSError:  # stdout or stderr closed: nothing to protect
+        yield lines
+        return
     with tempfile.TemporaryFile() as tmp:
         try:
             os.dup2(tmp.fileno(), 1)

@@ -759,9 +759,12 @@ def _captured_output() -> Iterator[list[str]]:
         with contextlib.suppress(AttributeError, OSError, ValueError):
             stream.flush()
     libc = _libc()
+    saved: list[int] = []
     try:
-        saved = [os.dup(1), os.dup(2)]
+        saved.extend(os.dup(fd) for fd in (1, 2))
     except OSError:  # stdout or stderr closed: nothing to protect
+        for fd in saved:
+            os.close(fd)
         yield lines
         return
     with tempfile.TemporaryFile() as tmp:

@@ -220,6 +220,12 @@ def read_summary(path: str | Path) -> RunRecord:
         raise ValueError(f"{p}: lacks 'robot' or 'scenario'; give the summary.json of a gvc-sim run")
     if not doc["robot"].strip():
         raise ValueError(f"{p}: 'robot' is empty; give the summary.json of a gvc-sim run")
+    fmt = doc.get("format", FORMAT)
+    if isinstance(fmt, bool) or not isinstance(fmt, int) or not 1 <= fmt <= FORMAT:
+        raise ValueError(
+            f"{p}: 'format' is {fmt!r:.60}; this gvc-sim reads summary.json formats 1 to {FORMAT} (a newer "
+            "gvc-sim wrote it?)"
+        )
     for key in ("robot_resolved", "robot_sha256", "robot_name", "command"):
         if doc.get(key) is not None and not isinstance(doc[key], str):
             raise ValueError(f"{p}: {key!r} must be a string, got {doc[key]!r:.60}")

@@ -156,7 +156,7 @@ def _read_xml(path: Path):
     if not text.startswith(b"<"):
         raise _fail(path, "is not XML (it does not start with '<'); give a URDF file, an XML <robot> description")
     try:
-        return etree.fromstring(raw, etree.XMLParser(resolve_entities=False, no_network=True)), raw
+        root = etree.fromstring(raw, etree.XMLParser(resolve_entities=False, no_network=True))
     except etree.XMLSyntaxError as exc:
         line = exc.lineno or (exc.position[0] if exc.position else "?")
         reason = str(exc.msg).split(", line")[0]
@@ -165,6 +165,15 @@ def _read_xml(path: Path):
         raise _fail(path, f"malformed XML at line {line}: {reason}; fix the XML (is a tag left unclosed?)") from None
     except (ValueError, MemoryError, RecursionError) as exc:  # e.g. a NUL byte in a string
         raise _fail(path, f"not readable as XML ({type(exc).__name__}: {exc}); give a URDF file") from None
+    dtd = root.getroottree().docinfo.internalDTD
+    entities = [e.name for e in dtd.iterentities()] if dtd is not None else []
+    if entities:  # lxml would read them, Pinocchio's parser would not: the two would see different robots
+        raise _fail(
+            path,
+            f"declares XML entities ({', '.join(entities[:3])}) that Pinocchio's parser does not expand; expand "
+            "them first (xmllint --noent FILE) and give the result",
+        )
+    return root, raw
 
 
 def _inertia_matrix(inertial) -> np.ndarray:
@@ -581,7 +590,8 @@ def validate_urdf(path: str | Path) -> list[str]:
     Everything is checked on the XML before Pinocchio sees the file (Pinocchio's parser would
     silently drop an <inertial> whose origin it cannot read). Errors: an empty path, a missing
     file, a directory, not a regular file (a device, a FIFO), a file over MAX_FILE_BYTES, an
-    empty file, not XML, malformed XML, XML that is not a URDF (root is not ``<robot>``),
+    empty file, not XML, malformed XML, declared XML entities (Pinocchio's parser would not expand
+    them), XML that is not a URDF (root is not ``<robot>``),
     unprocessed xacro, an unnamed link or joint, an attribute holding numbers that holds
     something else, a non-finite number or the wrong count of numbers (:data:`_NUMERIC`), a
     movable joint's axis of zero length, a required element or attribute missing (an <inertial>

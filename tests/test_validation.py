@@ -672,3 +672,24 @@ def test_a_name_with_a_line_break_keeps_the_error_on_one_line(tmp_path, name):
     text = two_link(mass2=None).replace('name="j2"', f'name="{name}"')
     rest = reason_of(write(tmp_path, text))  # reason() asserts one line
     assert rest.startswith("the mass matrix is singular")
+
+
+@pytest.mark.parametrize(
+    ("dtd", "edit"),
+    [
+        ('<!ENTITY m "1.0">', _replace_first('<mass value="1.0"/>', '<mass value="&m;"/>')),
+        ('<!ENTITY l SYSTEM "file:///etc/hostname">', _replace_first('<link name="base"/>', '<link name="base"/>&l;')),
+        ('<!ENTITY a "0"><!ENTITY b "&a;&a;">', _replace_first('ixy="0"', 'ixy="&a;"')),
+    ],
+)
+def test_xml_entities_are_refused(tmp_path, dtd, edit):
+    """lxml would expand them and Pinocchio's parser would not (it drops the <inertial> whose
+    mass reads '&m;'): the two would simulate different robots."""
+    body = edit(two_link()).split("\n", 1)[1]
+    path = write(tmp_path, f'<?xml version="1.0"?>\n<!DOCTYPE robot [{dtd}]>\n{body}')
+    assert reason_of(path).startswith("declares XML entities (")
+
+
+def test_a_doctype_without_entities_is_fine(tmp_path):
+    body = two_link().split("\n", 1)[1]
+    assert load_robot(write(tmp_path, f'<?xml version="1.0"?>\n<!DOCTYPE robot>\n{body}')).nv == 2

@@ -541,7 +541,10 @@ def _check_inertial(path: Path, link) -> list[str]:
     I = _inertia_matrix(inertial)
     if not np.all(np.isfinite(I)):
         raise _fail(path, f"{element}: <inertia> has a non-finite entry; give finite ixx ... izz in kg m^2")
-    eig = np.linalg.eigvalsh(I)
+    with np.errstate(all="ignore"):
+        eig = np.linalg.eigvalsh(I)
+    if not np.all(np.isfinite(eig)):
+        raise _fail(path, f"{element}: <inertia> is too large to compute with (it overflows); give it in kg m^2")
     moments = ", ".join(f"{e:.4g}" for e in eig)
     tol = 1e-9 * max(abs(eig[-1]), 1e-300)
     if eig[0] < -tol:
@@ -930,6 +933,11 @@ def check_mass_matrix(model: pin.Model, q: np.ndarray, source: str) -> None:
         Y = data.Ycrb[j]
         size = float(Y.mass) * (1.0 + float(np.dot(Y.lever, Y.lever))) + float(np.abs(Y.inertia).max())
         carried[model.idx_vs[j] : model.idx_vs[j] + model.nvs[j]] = size
+    if not np.all(np.isfinite(carried)):
+        raise RobotError(
+            f"{source}: the masses and inertias are too large to compute with (they overflow); give masses and "
+            "inertias of plausible size (kg, kg m^2)"
+        )
     L = M.copy()
     singular: list[int] = []
     with np.errstate(over="ignore", invalid="ignore"):

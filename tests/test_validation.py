@@ -693,3 +693,23 @@ def test_xml_entities_are_refused(tmp_path, dtd, edit):
 def test_a_doctype_without_entities_is_fine(tmp_path):
     body = two_link().split("\n", 1)[1]
     assert load_robot(write(tmp_path, f'<?xml version="1.0"?>\n<!DOCTYPE robot>\n{body}')).nv == 2
+
+
+@pytest.mark.parametrize(
+    ("kw", "expected"),
+    [
+        ({"inertia2": 'ixx="1.7e308" ixy="1.7e308" ixz="0" iyy="1.7e308" iyz="0" izz="1.7e308"'}, "overflows"),
+        ({"mass2": 1.7e308}, "too large to compute with (they overflow)"),
+        ({"mass1": 1e300, "inertia1": INERTIA.replace("0.01", "1e300")}, None),  # huge but computable: warned
+    ],
+)
+def test_magnitudes_near_overflow(tmp_path, kw, expected):
+    import warnings
+
+    path = write(tmp_path, two_link(**kw))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no numpy RuntimeWarning on the way
+        if expected is None:
+            assert any("implausible" in w for w in load_robot(path).warnings)
+        else:
+            assert expected in reason_of(path)

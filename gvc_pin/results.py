@@ -220,6 +220,11 @@ def read_summary(path: str | Path) -> RunRecord:
         raise ValueError(f"{p}: lacks 'robot' or 'scenario'; give the summary.json of a gvc-sim run")
     if not doc["robot"].strip():
         raise ValueError(f"{p}: 'robot' is empty; give the summary.json of a gvc-sim run")
+    for key in ("robot", "robot_resolved"):
+        if isinstance(doc.get(key), str) and "\x00" in doc[key]:
+            raise ValueError(
+                f"{p}: {key!r} holds a NUL character, no file has that name; give the summary.json of a run"
+            )
     fmt = doc.get("format", FORMAT)
     if isinstance(fmt, bool) or not isinstance(fmt, int) or not 1 <= fmt <= FORMAT:
         raise ValueError(

@@ -238,6 +238,8 @@ def _set(path: str, value):
         (_set("scenario.ordering", "random"), "ordering must be one of"),
         (_set("robot", 5), "lacks 'robot' or 'scenario'"),
         (_set("robot", ""), "'robot' is empty"),
+        (_set("robot", "arm\x00.urdf"), "'robot' holds a NUL character"),
+        (_set("robot_resolved", "/a\x00b"), "'robot_resolved' holds a NUL character"),
         (_set("robot_sha256", 12), "'robot_sha256' must be a string"),
         (_set("robot_resolved", ["a"]), "'robot_resolved' must be a string"),
         (_set("lock", [1]), "'lock' must be a list of joint names"),

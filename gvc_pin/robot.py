@@ -186,25 +186,26 @@ _XACRO_FIX = "run xacro first (xacro FILE.urdf.xacro > FILE.urdf) and give the U
 def _check_xacro(path: Path, root) -> None:
     """A xacro file (``xacro:`` elements or attributes, ``${...}`` or ``$(...)`` in a value) has not
     been expanded: refuse it before anything reads its unexpanded numbers."""
-    fix = _XACRO_FIX
     for element in root.iter():
         if not isinstance(element.tag, str):
             continue  # comments, processing instructions
-        qname = etree_qname(element.tag)
+        qname = _qname(element.tag)
         if qname[0] is not None and ("xacro" in qname[0] or element.prefix == "xacro"):
-            raise _fail(path, f"unprocessed xacro: <xacro:{qname[1]}> at line {element.sourceline}; {fix}")
+            raise _fail(path, f"unprocessed xacro: <xacro:{qname[1]}> at line {element.sourceline}; {_XACRO_FIX}")
         for attribute, value in element.attrib.items():
-            ns, local = etree_qname(attribute)
+            ns, local = _qname(attribute)
             if ns is not None and "xacro" in ns:
-                raise _fail(path, f"unprocessed xacro: attribute xacro:{local} at line {element.sourceline}; {fix}")
+                raise _fail(
+                    path, f"unprocessed xacro: attribute xacro:{local} at line {element.sourceline}; {_XACRO_FIX}"
+                )
             if "${" in value or "$(" in value:
                 raise _fail(
                     path,
-                    f"unprocessed xacro: <{qname[1]} {local}={value!r}> at line {element.sourceline}; {fix}",
+                    f"unprocessed xacro: <{qname[1]} {local}={value!r}> at line {element.sourceline}; {_XACRO_FIX}",
                 )
 
 
-def etree_qname(tag: str) -> tuple[str | None, str]:
+def _qname(tag: str) -> tuple[str | None, str]:
     """(namespace, local name) of an lxml tag or attribute name ``{ns}local``."""
     if tag.startswith("{"):
         ns, _, local = tag[1:].partition("}")

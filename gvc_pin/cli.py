@@ -20,7 +20,15 @@ from .controllers import PAPER_CONTROLLERS, describe, resolve
 from .gvc import ORDERINGS
 from .metrics import metrics
 from .results import human_size, read_summary, write_results
-from .robot import Robot, RobotError, joint_of_velocity, list_stock_robots, load_robot
+from .robot import (
+    Robot,
+    RobotError,
+    check_configuration,
+    check_input_file,
+    joint_of_velocity,
+    list_stock_robots,
+    load_robot,
+)
 from .scenario import Scenario, default_scenario, from_coordinates, lightest_mode, run, stable_step
 from .simulate import MAX_STEPS, SimulationDiverged, SimulationResult, time_grid
 
@@ -126,9 +134,15 @@ def _controllers(text: str) -> tuple[str, ...]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def _out_dir(text: str) -> Path:
+def _robot(text: str) -> str:
     if not text.strip():
-        raise argparse.ArgumentTypeError("'' is not a directory name; give --out DIR")
+        raise argparse.ArgumentTypeError("empty; give a URDF file or a stock robot name (gvc-sim --list-robots)")
+    return text
+
+
+def _out(text: str) -> Path:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("empty; give an output directory, e.g. --out results")
     return Path(text)
 
 
@@ -148,6 +162,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "robot",
         nargs="?",
+        type=_robot,
         help="URDF file of a fixed-base arm (e.g. robots/yasukawa.urdf) or a stock robot name (e.g. ur5, panda); "
         "optional with --from",
     )
@@ -210,7 +225,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--record-every", type=_whole, metavar="K", help="record every K-th RK4 step (default: ~5 ms apart)")
     p.add_argument("--record-dt", type=_positive, metavar="T", help="record a step every T seconds (rounded to steps)")
     p.add_argument("--max-steps", type=_whole, help=f"refuse runs of more RK4 steps than this (default {MAX_STEPS})")
-    p.add_argument("--out", type=_out_dir, default=Path("results"), help="output directory (default results/)")
+    p.add_argument("--out", type=_out, default=Path("results"), help="output directory (default results/)")
     p.add_argument("--bench", action="store_true", help="time the controllers, an RK4 step and raw Pinocchio calls")
     p.add_argument(
         "--bench-scaling",
@@ -248,6 +263,8 @@ def _configuration(values: tuple[float, ...] | None, name: str, robot: Robot) ->
             f"--{name} has {len(values)} values for the {robot.nv} joint coordinates of {robot.name} "
             f"({', '.join(robot.joint_names)}); give {robot.nv}"
         )
+    for warning in check_configuration(robot.model, values, f"--{name}"):
+        print(f"gvc-sim: warning: {warning}", file=sys.stderr)
     return tuple(from_coordinates(robot.model, values).tolist())
 
 
@@ -365,6 +382,11 @@ def apply_scenario_file(args: argparse.Namespace, parser: argparse.ArgumentParse
         import tomllib
     except ModuleNotFoundError:  # Python 3.10
         import tomli as tomllib
+    if path.exists() and not path.is_dir():
+        try:
+            check_input_file(path, "TOML file of options")  # not a device or a FIFO, not huge
+        except ValueError as exc:
+            raise UsageError(f"--scenario {exc}") from None
     try:
         table = tomllib.loads(path.read_text())
     except FileNotFoundError:
@@ -373,6 +395,10 @@ def apply_scenario_file(args: argparse.Namespace, parser: argparse.ArgumentParse
         raise UsageError(f"--scenario {path}: is a directory; give a TOML file of options") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise UsageError(f"--scenario {path}: not valid TOML ({exc}); fix the file") from None
+    except (RecursionError, MemoryError) as exc:  # e.g. 100000 nested arrays
+        raise UsageError(
+            f"--scenario {path}: not readable ({type(exc).__name__}: nested too deep or too large); fix the file"
+        ) from None
     skip = ("help", "scenario", "list_robots", "bench_scaling", "view_loops")  # not run settings
     actions = {a.dest: a for a in parser._actions if a.dest not in skip}
     by_name = {next((s[2:] for s in a.option_strings if s.startswith("--")), a.dest): a for a in actions.values()}
@@ -716,9 +742,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     if args.bench_scaling:
         from .bench import bench_scaling
+        from .robot import PAPER_ARM_URDF
 
-        paper_arm = Path(__file__).resolve().parents[1] / "robots" / "yasukawa.urdf"
-        print(bench_scaling(str(paper_arm) if paper_arm.is_file() else None))
+        print(bench_scaling(str(PAPER_ARM_URDF)))
         return 0
     bar = None
     try:

@@ -19,7 +19,7 @@ import pinocchio as pin
 from . import plant as plants
 from .controllers import PAPER_CONTROLLERS, Controller, make_controller
 from .gvc import ORDERINGS, Ordering
-from .robot import Robot
+from .robot import Robot, is_paper_arm
 from .simulate import MAX_STEPS, Conditions, SimulationResult, simulate
 from .trajectory import Quintic
 
@@ -364,11 +364,12 @@ def lightest_mode(model: pin.Model, configurations) -> tuple[float, int]:
 
 
 def default_scenario(robot: Robot, controllers: tuple[str, ...] = PAPER_CONTROLLERS) -> Scenario:
-    """The paper's scenario for the paper's arm; for another arm a quintic from its reference
+    """The paper's scenario for the paper's arm (recognized by its content, not its name:
+    :func:`gvc_pin.robot.is_paper_arm`); for another arm a quintic from its reference
     configuration (SRDF or neutral) to :func:`default_goal` in 1 s, with the paper's gains,
     duration and +0.2 rad start offset (clipped to the joint limits), and the paper's RK4 step
     unless :func:`stable_dt` asks for a smaller one for ``controllers``."""
-    if robot.name == "yasukawa" and robot.nv == 3:
+    if is_paper_arm(robot.model):
         return paper_scenario()
     start = clip_to_limits(robot.model, robot.q_reference)
     goal = default_goal(robot.model, start)

@@ -9,6 +9,7 @@ import shlex
 import sys
 import time
 import unicodedata
+import warnings
 from collections.abc import Sequence
 from difflib import get_close_matches
 from pathlib import Path
@@ -691,7 +692,10 @@ def _prepare(args, parser, argv) -> tuple[Robot, Scenario, tuple[str, ...]]:
         raise UsageError("--speed sets the replay speed of --view; add --view or leave --speed out")
     if args.record_every is not None and args.record_dt is not None:
         raise UsageError("give --record-every or --record-dt, not both")
-    record = None if args.from_ is None else read_summary(args.from_)
+    try:
+        record = None if args.from_ is None else read_summary(args.from_)
+    except ValueError as exc:  # the file's own key names, not options
+        raise UsageError(str(exc)) from None
     if args.robot is None and record is None:
         raise UsageError(
             "give a ROBOT (a URDF file, e.g. robots/yasukawa.urdf, or a stock robot name, see "
@@ -731,7 +735,19 @@ def _prepare(args, parser, argv) -> tuple[Robot, Scenario, tuple[str, ...]]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
+    """``gvc-sim``: warnings of the library (``warnings.warn``) are printed as ``gvc-sim: warning:``
+    lines after a run that worked."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UserWarning)
+        code = _main(list(sys.argv[1:] if argv is None else argv))
+        if code == 0:
+            for w in caught:
+                if issubclass(w.category, UserWarning):
+                    warn(" ".join(str(w.message).splitlines()))
+    return code
+
+
+def _main(argv: list[str]) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.list_robots:
@@ -794,8 +810,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("gvc-sim: interrupted", file=sys.stderr)
         return 130
     bar.close()
-    for warning in robot.warnings:  # after a run that worked: a failure gets its one line alone
-        warn(warning)
     if not args.quiet:
         print()
         print(format_table(summary))

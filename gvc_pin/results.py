@@ -235,6 +235,8 @@ def _check_scenario(p: Path, d: dict[str, Any]) -> None:
         if key not in d:
             continue
         value = d[key]
+        if value is None and key == "kd":  # each controller's own default K_D
+            continue
         if isinstance(value, list):
             if not (value and all(_is_number(x) for x in value)):
                 raise bad(key, "a number or a non-empty list of finite numbers")

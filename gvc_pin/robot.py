@@ -27,6 +27,7 @@ import re
 import stat
 import sys
 import tempfile
+import warnings as _warnings
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -1029,7 +1030,7 @@ def load_robot(spec: str | Path, lock: Sequence[str] = ()) -> Robot:
         raise RobotError(f"{label}: no movable joint; a URDF with a revolute, continuous or prismatic joint is needed")
     model.gravity.linear = GRAVITY.copy()
     check_mass_matrix(model, q_ref, label)
-    return Robot(
+    robot = Robot(
         name=name,
         source=source,
         model=model,
@@ -1039,6 +1040,14 @@ def load_robot(spec: str | Path, lock: Sequence[str] = ()) -> Robot:
         warnings=tuple(" ".join(w.splitlines()) for w in warnings),  # one line each, whatever the names hold
         locked=tuple(lock),
     )
+    for warning in robot.warnings:  # through Python's warnings (gvc-sim prints them as its own lines)
+        _warnings.warn(warning, ValidationWarning, stacklevel=2)
+    return robot
+
+
+class ValidationWarning(UserWarning):
+    """A remark of the URDF validation: physically doubtful but simulable data (also in
+    :attr:`Robot.warnings`)."""
 
 
 # --- the paper's arm and configurations ------------------------------------------------------------

@@ -248,7 +248,7 @@ def _set(path: str, value):
         (_set("controllers", [{"a": 1}]), "'controllers' must be a list of controller names"),
         (_set("versions", ["pin"]), "'versions' must be a table"),
         (_set("versions", {"pin": 3}), "'versions' must be a table"),
-        (_set("format", 99), "'format' is 99; this gvc-sim reads summary.json formats 1 to 1"),
+        (_set("format", 99), "'format' is 99; this gvc-sim reads summary.json formats 1 to 2"),
         (_set("format", "1"), "'format' is '1'"),
         (_set("format", True), "'format' is True"),
     ],

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import warnings
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -17,7 +18,7 @@ import numpy as np
 from ..cli import build_parser, configure
 from ..controllers import PAPER_CONTROLLERS
 from ..metrics import metrics
-from ..robot import Robot, load_robot
+from ..robot import Robot, ValidationWarning, load_robot
 from ..scenario import Scenario, run
 from ..simulate import SimulationDiverged, time_grid
 from .spec import Point, to_argv
@@ -47,8 +48,11 @@ def parse(argv: list[str]) -> argparse.Namespace:
 
 @cache
 def robot_of(path: str, lock: tuple[str, ...] = ()) -> Robot:
-    """The loaded robot (cached per process, keyed by path and locked joints)."""
-    return load_robot(path, lock=lock)
+    """The loaded robot (cached per process, keyed by path and locked joints); its validation
+    warnings stay in ``robot.warnings`` (the study prints them once)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ValidationWarning)
+        return load_robot(path, lock=lock)
 
 
 def _chosen(value: Any) -> tuple[str, ...]:

@@ -996,7 +996,7 @@ def load_robot(spec: str | Path, lock: Sequence[str] = ()) -> Robot:
     if not text.strip():
         raise RobotError("the robot is empty; give a URDF path or a stock robot name (gvc-sim --list-robots)")
     packaged = PACKAGED / f"{text}.urdf"
-    if "/" not in text and "\\" not in text and not _is(Path(text).exists) and packaged.is_file():
+    if "/" not in text and "\\" not in text and not _is(Path(text).exists) and _is(packaged.is_file):
         text = str(packaged)  # a robot shipped with gvc-pin, by name (``gvc-sim yasukawa``)
     path = Path(text)
     path_like = text.endswith((".urdf", ".xml")) or "/" in text or "\\" in text

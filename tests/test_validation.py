@@ -17,7 +17,7 @@ from _robot_urdfs import INERTIA, joint, link, robot, two_link, write
 
 from gvc_pin import robot as robot_module
 from gvc_pin.cli import main
-from gvc_pin.robot import RobotError, check_mass_matrix, load_robot, validate_urdf
+from gvc_pin.robot import RobotError, ValidationWarning, check_mass_matrix, load_robot, validate_urdf
 
 PAPER_ARM = Path(__file__).resolve().parents[1] / "robots" / "yasukawa.urdf"
 
@@ -708,7 +708,8 @@ def test_magnitudes_near_overflow(tmp_path, kw, expected):
 
     path = write(tmp_path, two_link(**kw))
     with warnings.catch_warnings():
-        warnings.simplefilter("error")  # no numpy RuntimeWarning on the way
+        warnings.simplefilter("error", RuntimeWarning)  # no numpy RuntimeWarning on the way
+        warnings.simplefilter("ignore", ValidationWarning)  # the robot's own, checked below
         if expected is None:
             assert any("implausible" in w for w in load_robot(path).warnings)
         else:

@@ -55,7 +55,7 @@ def yasukawa_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("run")
     assert main([str(URDF), "--out", str(out), "--html"]) == 0
     robot = load_robot(URDF)
-    results = {name: read_csv(out / f"{name}.csv", name) for name in ("classical", "gvc")}
+    results = {name: read_csv(out / f"{name}.csv") for name in ("classical", "gvc")}
     return out, robot, results
 
 

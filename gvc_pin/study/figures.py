@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.colors import LogNorm, Normalize, TwoSlopeNorm
+from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 
 from ..controllers import PAPER_CONTROLLERS, style
@@ -97,14 +97,23 @@ def _grid(df: pd.DataFrame, metric: str, x: str, y: str, controller: str) -> pd.
     return rows.pivot_table(index=y, columns=x, values=metric, aggfunc="median", dropna=False)
 
 
+MAX_COLUMNS = 4
+"""Heatmap panels per row (more controllers wrap onto further rows)."""
+
+
 def heatmaps(df: pd.DataFrame, metric: str, x: str, y: str, ratio: tuple[str, str] | None = None) -> Figure:
     """``metric`` over the axes ``x`` (columns) and ``y`` (rows), a panel per controller (one
     colour scale for all), and a panel of metric(A) / metric(B) for ``ratio`` = (A, B)."""
     names = controllers_of(df)
     grids = [_grid(df, metric, x, y, n) for n in names]
     panels = len(names) + (ratio is not None)
-    fig = _figure(4.2 * panels + 0.5, 3.8)
-    axes = fig.subplots(1, panels, squeeze=False)[0]
+    cols = min(panels, MAX_COLUMNS)
+    rows = -(-panels // cols)
+    fig = _figure(4.2 * cols + 0.5, 3.8 * rows)
+    axes = fig.subplots(rows, cols, squeeze=False).ravel()
+    for ax in axes[panels:]:
+        ax.set_visible(False)
+    axes = axes[:panels]
     norm = _norm(np.concatenate([g.to_numpy(dtype=float).ravel() for g in grids]))
     for k, (ax, name, grid) in enumerate(zip(axes, names, grids, strict=False)):
         _panel(fig, ax, grid, style(name, k).label, _label(metric), norm)
@@ -116,7 +125,11 @@ def heatmaps(df: pd.DataFrame, metric: str, x: str, y: str, ratio: tuple[str, st
         labels = [style(n, names.index(n) if n in names else 0).label for n in ratio]
         v = r.to_numpy(dtype=float)
         v = v[np.isfinite(v)]
-        centred = TwoSlopeNorm(1.0, v.min(), v.max()) if v.size and v.min() < 1 < v.max() else None
+        v = v[v > 0]
+        span = (
+            max(v.max(), 1 / v.min()) if v.size else None
+        )  # log scale symmetric about 1: a ratio and its inverse alike
+        centred = LogNorm(1 / span, span) if span and span > 1 else None
         title = f"{labels[0]} / {labels[1]}"
         _panel(fig, axes[-1], r, title, f"ratio of {metric} (1: equal)", centred, cmap="coolwarm")
     fig.suptitle(METRICS.get(metric, ("", metric))[1])

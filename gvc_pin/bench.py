@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 import statistics
+import tempfile
 import time
 from collections.abc import Callable
 
@@ -188,6 +189,8 @@ def bench(robot: Robot, scenario: Scenario) -> dict[str, dict[str, float]]:
         "RK4 step gvc / (4 aba)": rk4[GVC] / (4 * raw["aba"]),
         "gvc-sim run / naive loop, per simulated step": ours_step / naive_step,
     }
+    whole = end_to_end(robot, scenario)
+    ratios["gvc-sim command (30 s - 3 s) / naive loop, per step"] = whole["per step, both laws"] / naive_step
     return {
         "raw Pinocchio call [µs]": raw,
         "torque evaluation at the RK4 stage times [µs]": per_call,
@@ -196,7 +199,32 @@ def bench(robot: Robot, scenario: Scenario) -> dict[str, dict[str, float]]:
             "gvc-sim run": ours_step,
             "naive loop": naive_step,
         },
+        "gvc-sim command, files and figures written [s, µs]": whole,
         "ratios": ratios,
+    }
+
+
+def end_to_end(robot: Robot, scenario: Scenario, long: float = 30.0, short: float = 3.0) -> dict[str, float]:
+    """The whole ``gvc-sim`` command as a user meets it (both laws, CSVs, summary.json and every
+    figure written): the wall time of a run of ``long`` seconds minus one of ``short``, per
+    simulated step of each law, so that the fixed costs (imports, drawing) cancel out."""
+    from .cli import main
+
+    argv = [robot.source, "--dt", repr(scenario.dt), "-q"] + (
+        ["--lock", ",".join(robot.locked)] if robot.locked else []
+    )
+    wall = {}
+    with tempfile.TemporaryDirectory() as out, contextlib.redirect_stderr(io.StringIO()):  # its warnings
+        for duration in (short, long, short, long):  # interleaved, the second of each counts
+            start = time.perf_counter()
+            if main([*argv, "--duration", repr(duration), "--out", out]) != 0:
+                raise RuntimeError(f"gvc-sim {' '.join(argv)} --duration {duration} failed")
+            wall[duration] = time.perf_counter() - start
+    steps = round((long - short) / scenario.dt)
+    return {
+        f"{short:g} s run [s]": wall[short],
+        f"{long:g} s run [s]": wall[long],
+        "per step, both laws": (wall[long] - wall[short]) / (2 * steps) * 1e6,
     }
 
 
@@ -254,7 +282,7 @@ def format_bench(robot: Robot, table: dict[str, dict[str, float]]) -> str:
     for section, rows in table.items():
         lines.append(f"\n{section}")
         for name, value in rows.items():
-            lines.append(f"  {name:<52}{value:>10.2f}{'x' if section == 'ratios' else ''}")
+            lines.append(f"  {name:<56}{value:>10.2f}{'x' if section == 'ratios' else ''}")
     return "\n".join(lines)
 
 

@@ -8,6 +8,8 @@ numpy for the rest (the GVC law exactly as eqs. 9-10 write it, with the exact Υ
 
 from __future__ import annotations
 
+import contextlib
+import io
 import itertools
 import statistics
 import tempfile

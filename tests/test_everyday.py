@@ -105,3 +105,21 @@ def test_a_result_converts_itself_to_pandas(yasukawa):
         r = gvc_pin.run(yasukawa, gvc_pin.paper_scenario().with_(duration=0.05), ("gvc",))["gvc"]
     df = r.to_pandas()
     assert list(df.index) == list(r.t) and np.array_equal(df["u_1"].to_numpy(), r.u[:, 0])
+
+
+def test_a_run_estimated_to_take_minutes_says_so_first(tmp_path, capsys, monkeypatch):
+    import gvc_pin.cli
+
+    seen = []
+
+    def estimate(robot, scenario, controllers):
+        seen.append(len(controllers))
+        return 600.0  # as if: ten minutes
+
+    monkeypatch.setattr(gvc_pin.cli, "estimate_seconds", estimate)
+    argv = [YASUKAWA, "--controller", "classical", "--dt", "0.00002", "--duration", "1.2", "--no-plots"]
+    assert main([*argv, "--record-every", "500", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    header, rest = out.split("this run will take about 10 min", 1)
+    assert "60000 steps of 2e-05 s" in header and "‖θ̃‖" in rest  # said before the run's table
+    assert seen == [1]

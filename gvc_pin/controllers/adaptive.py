@@ -153,6 +153,7 @@ class Adaptive(AdaptiveBase):
     law = "τ = Y(θ, θ̇, θ̇_r, θ̈_r) â + K_D s,  â̇ = Γ Yᵀ s"
     source = "Slotine and Li, 'On the adaptive control of robot manipulators', IJRR 6(3) 1987"
     label = "adaptive"
+    color = "#17becf"
 
     def feedback(self, ws: Workspace, q: np.ndarray, s: np.ndarray, x: np.ndarray) -> np.ndarray:
         return self.K_D * s
@@ -165,6 +166,7 @@ class AdaptiveGVC(AdaptiveBase):
     law = "τ = Y â + L̂ K_D L̂ᵀ s (M̂(â) = L̂ N̂ L̂ᵀ),  â̇ = Γ Yᵀ s"
     source = "Slotine and Li's adaptation with the GVC gain of the paper's Remark 5"
     label = "adaptive GVC"
+    color = "#bcbd22"
 
     def workspace(self) -> Workspace:
         ws = super().workspace()

@@ -45,7 +45,7 @@ class Style:
     color: str
 
 
-PALETTE = ("#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f", "#1f77b4", "#ff7f0e")
+PALETTE = ("#7f7f7f", "#393b79", "#ad494a", "#637939", "#8c6d31", "#7b4173", "#3182bd", "#e6550d")
 """Colours of the controllers that have none of their own, by their place in the run."""
 
 

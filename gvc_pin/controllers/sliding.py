@@ -158,6 +158,7 @@ class NQV(SlidingMode):
     law = "π_ν = ν̇_r + C_ν(θ, ν) ν_r + K_D s_ν, s_ν = Υₙ⁻¹ s, Υₙ = Υ N^(-1/2), τ = Υₙ⁻ᵀ π_ν + G"
     source = "normalized quasi-velocities (Jain and Rodriguez, IEEE TRA 11(4) 1995; Herman and Kozłowski)"
     label = "NQV"
+    color = "#2ca02c"
     default_kd = NQV_DEFAULT_KD
 
     def feedback(self, ws: Workspace, q: np.ndarray, s: np.ndarray) -> np.ndarray:

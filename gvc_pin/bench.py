@@ -77,12 +77,12 @@ def _torque_call(controller, scenario: Scenario, q: np.ndarray, v: np.ndarray) -
     """One torque evaluation per call, cycling over the stage times (prepared, as simulate does)."""
     times = stage_times(scenario)
     q_d, v_d, a_d = sample(controller.trajectory, times)
-    ws = controller.workspace()
+    ws, x = controller.workspace(), controller.initial_state()
     stages = itertools.cycle(list(zip(times.tolist(), zip(q_d, v_d, a_d, strict=True), strict=True)))
 
     def call():
         t, ref = next(stages)
-        return controller.torque(ws, t, q, v, ref)
+        return controller.torque_and_rate(ws, t, q, v, ref, x) if x.size else controller.torque(ws, t, q, v, ref)
 
     return call
 
@@ -154,14 +154,17 @@ def naive_run(model: pin.Model, scenario: Scenario) -> dict[str, float]:
     return out
 
 
-def bench(robot: Robot, scenario: Scenario) -> dict[str, dict[str, float]]:
-    """The table of ``gvc-sim --bench``: per-call costs (µs) and their ratios."""
+def bench(robot: Robot, scenario: Scenario, chosen: tuple[str, ...] = PAPER_CONTROLLERS) -> dict[str, dict[str, float]]:
+    """The table of ``gvc-sim --bench``: per-call costs (µs) and their ratios; the torque of every
+    ``chosen`` controller (``--controller``) is timed beside the paper's pair."""
     warm_up()
     model = robot.model
     q, _ = scenario.initial_state(model)
     v = np.full(model.nv, 0.7)
     lr, jr = (controllers_of(model, scenario.with_(ordering=o), PAPER_CONTROLLERS) for o in ORDERINGS)
     controllers = {CL: lr[CL], f"{GVC} (loduha-ravani)": lr[GVC], f"{GVC} (jain-rodriguez)": jr[GVC]}
+    others = tuple(n for n in chosen if n not in PAPER_CONTROLLERS)
+    controllers.update(controllers_of(model, scenario, others))
     timed = median_us(
         {**_raw_calls(model, q, v), **{name: _torque_call(c, scenario, q, v) for name, c in controllers.items()}}
     )

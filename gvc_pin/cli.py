@@ -717,6 +717,12 @@ def _prepare(args, parser, argv) -> tuple[Robot, Scenario, tuple[str, ...]]:
         chosen = args.controller
     else:
         chosen = PAPER_CONTROLLERS if record is None else record.controllers
+    if record is not None:  # the recorded start and goal meet the same checks as --start/--goal
+        for key, given in (("start", args.start), ("goal", args.goal)):
+            if given is None:
+                q = np.asarray(getattr(record.scenario, key), dtype=float)
+                for warning in check_configuration(robot.model, q, f"the recorded {key} of {record.path}"):
+                    warn(warning)
     scenario = configure(args, robot, None if record is None else record.scenario, chosen)
     scenario.conditions(robot.model)  # every condition checked before the run
     try:
@@ -768,7 +774,7 @@ def _main(argv: list[str]) -> int:
         if args.bench:
             from .bench import bench, format_bench
 
-            print(format_bench(robot, bench(robot, scenario)))
+            print(format_bench(robot, bench(robot, scenario, chosen)))
             return 0
         steps = len(time_grid(scenario.duration, scenario.dt, scenario.max_steps)) - 1
         if not args.quiet:

@@ -182,3 +182,19 @@ def test_a_scenario_file_takes_every_condition(tmp_path):
     r = load_results(tmp_path / "o")["classical"]
     assert np.abs(r.tau).max() <= 300.0 and r.limited
     np.testing.assert_allclose(np.diff(r.t), 0.01)  # every 2nd step of 0.005 s
+
+
+def test_a_recorded_start_outside_the_limits_is_warned(tmp_path, capsys):
+    out = tmp_path / "ur5"
+    assert main(["ur5", "--duration", "0.01", "--no-plots", "--out", str(out), "-q"]) == 0
+    doc = json.loads((out / "summary.json").read_text())
+    doc["scenario"]["start"][0] = 7.0  # beyond shoulder_pan_joint's ±2π
+    (out / "summary.json").write_text(json.dumps(doc))
+    capsys.readouterr()
+    assert main(["--from", str(out / "summary.json"), "--no-plots", "--out", str(tmp_path / "again"), "-q"]) == 0
+    warned = [ln for ln in capsys.readouterr().err.splitlines() if "recorded start" in ln]
+    assert len(warned) == 1 and "shoulder_pan_joint" in warned[0] and "7" in warned[0]
+    doc["scenario"]["start"][0] = 1e6  # absurd: refused
+    (out / "summary.json").write_text(json.dumps(doc))
+    assert main(["--from", str(out / "summary.json"), "--no-plots", "--out", str(tmp_path / "third"), "-q"]) == 2
+    assert "recorded start" in error_line(capsys)

@@ -614,7 +614,7 @@ class Progress:
 
 
 def _describe(robot: Robot, scenario: Scenario, steps: int, controllers: Sequence[str]) -> str:
-    gains = f"K_D = {_fmt(scenario.kd) if scenario.kd is not None else 'each law default'}, Λ = {_fmt(scenario.lam)}"
+    gains = f"K_D = {_fmt(scenario.kd) if scenario.kd is not None else "each law's default (9; nqv 3 1/s)"}, Λ = {_fmt(scenario.lam)}"
     every = scenario.control_every()
     if every == 0:
         mode = "controller at every RK4 stage"

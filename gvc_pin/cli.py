@@ -614,7 +614,8 @@ class Progress:
 
 
 def _describe(robot: Robot, scenario: Scenario, steps: int, controllers: Sequence[str]) -> str:
-    gains = f"K_D = {_fmt(scenario.kd) if scenario.kd is not None else "each law's default (9; nqv 3 1/s)"}, Λ = {_fmt(scenario.lam)}"
+    kd = _fmt(scenario.kd) if scenario.kd is not None else "each law's default (9; nqv 3 1/s)"
+    gains = f"K_D = {kd}, Λ = {_fmt(scenario.lam)}"
     every = scenario.control_every()
     if every == 0:
         mode = "controller at every RK4 stage"

@@ -40,7 +40,9 @@ class UsageError(ValueError):
     """A bad option: one line naming the option and the fix."""
 
 
-class _Parser(argparse.ArgumentParser):
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with errors in one line (exit 2, no usage dump); comma lists of negative numbers are values."""
+
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         # "--goal -2.8,1.0": a comma list starting with a minus sign is a value, not an option
@@ -91,24 +93,22 @@ def _percent(text: str) -> float:
     return value
 
 
-def _whole(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
-    return value
+def whole_number(minimum: int):
+    """An argparse type: a whole number >= ``minimum`` (one line naming the value otherwise)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"{text!r} must be >= {minimum}")
+        return value
+
+    return parse
 
 
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
-    return value
+_whole, _seed = whole_number(1), whole_number(0)
 
 
 def _payload(text: str) -> tuple[float, str | None]:
@@ -155,7 +155,7 @@ def _names(text: str) -> tuple[str, ...]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(
+    p = OneLineParser(
         prog="gvc-sim",
         description="Track a quintic joint trajectory with the classical (eq. 8) and GVC (eqs. 9-10) "
         "sliding-mode controllers and compare them. Defaults reproduce Section 4 of the paper.",

@@ -7,23 +7,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from ..cli import OneLineParser, whole_number
 from .execute import check, default_workers, estimate, execute
 from .spec import StudyError, read
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2, no usage dump
-        self.exit(2, f"{self.prog}: error: {message}; see {self.prog} --help\n")
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be at least 1")
-    return value
 
 
 def _pair(text: str) -> tuple[str, str]:
@@ -34,7 +20,7 @@ def _pair(text: str) -> tuple[str, str]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(
+    p = OneLineParser(
         prog="gvc-study",
         description="Run a study: the gvc-sim runs of a TOML file (a [base] scenario and [grid], [zip], "
         "[random] axes), in parallel, into one table DIR/runs.parquet (and .csv) with a row per run and "
@@ -42,9 +28,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("study", type=Path, metavar="STUDY.toml", help="the study file (see README, Studies)")
     p.add_argument("--out", type=Path, help="the study's directory (default results/STUDY, the file's stem)")
-    p.add_argument("--workers", type=_positive_int, help="local worker processes (default: all cores)")
+    p.add_argument("--workers", type=whole_number(1), help="local worker processes (default: all cores)")
     p.add_argument("--dask", metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS (tcp://HOST:PORT)")
-    p.add_argument("--chunk", type=_positive_int, help="runs per task (default: 4 tasks per worker, at most 50)")
+    p.add_argument("--chunk", type=whole_number(1), help="runs per task (default: 4 tasks per worker, at most 50)")
     p.add_argument("--dry-run", action="store_true", help="check every run, print how many and how long, and exit")
     p.add_argument("--restart", action="store_true", help="discard what DIR holds and start over")
     p.add_argument("--keep-runs", action="store_true", help="also write each run's CSVs to DIR/runs/RUN/")

@@ -499,44 +499,82 @@ class _Run:
     def result(self, wall_time: float, failure: SimulationDiverged | None) -> SimulationResult:
         """The recorded rows (those filled, on a failure) with everything derived from them."""
         m = self.filled
-        ctrl, model = self.controller, self.plant.model
-        t = self.t[self.rows[:m]]
-        Q, V, TAU = self.Q[:m], self.V[:m], self.TAU[:m]
-        q_des, v_des, _ = sample(ctrl.trajectory, t)
-        if model.nq == model.nv:
-            e = q_des - Q
-        else:
-            e = np.array([pin.difference(model, a, b) for a, b in zip(Q, q_des, strict=True)]).reshape(m, model.nv)
-        data = model.createData()
-        ke = np.array([pin.computeKineticEnergy(model, data, a, b) for a, b in zip(Q, V, strict=True)])
-        recorded = ctrl.record(RunData(t, Q, V, self.X[:m], model)) if m else {}
-        params = {**ctrl.params(), "conditions": list(self.plant.description)}
-        if self.limit is not None:
-            params["torque_limit"] = self.limit.tolist()
-        return SimulationResult(
-            controller=ctrl.name,
-            t=t,
-            q=Q,
-            v=V,
-            q_des=q_des,
-            v_des=v_des,
-            tau=TAU,
-            tau_cmd=self.TAU_CMD[:m] if self.TAU_CMD is not self.TAU else None,
-            e=e,
-            e_norm=np.linalg.norm(e, axis=1),
-            ev_norm=np.linalg.norm(v_des - V, axis=1),
-            kinetic_energy=ke.reshape(m),
-            recorded=recorded,
-            label=getattr(ctrl, "label", None) or ctrl.name,
-            joint_names=tuple(_velocity_names(model)),
-            params=params,
-            dt=float(self.t[1] - self.t[0]) if len(self.t) > 1 else 0.0,
-            sampled=self.every == 1,
-            record_every=int(self.rows[1] - self.rows[0]) if len(self.rows) > 1 else 1,
-            status="ok" if failure is None else "diverged",
-            message="" if failure is None else str(failure),
-            wall_time=wall_time,
+        return recorded_result(
+            self.plant,
+            self.controller,
+            self.t,
+            self.rows,
+            self.Q[:m],
+            self.V[:m],
+            self.TAU[:m],
+            self.TAU_CMD[:m] if self.TAU_CMD is not self.TAU else None,
+            self.X[:m],
+            self.limit,
+            self.every,
+            wall_time,
+            failure,
         )
+
+
+def recorded_result(
+    plant: Plant,
+    controller: Controller,
+    t_grid: np.ndarray,
+    rows: np.ndarray,
+    Q: np.ndarray,
+    V: np.ndarray,
+    TAU: np.ndarray,
+    TAU_CMD: np.ndarray | None,
+    X: np.ndarray,
+    limit: np.ndarray | None,
+    every: int,
+    wall_time: float,
+    failure: SimulationDiverged | None,
+) -> SimulationResult:
+    """The :class:`SimulationResult` of one run from its recorded rows (``rows``: the indices of
+    the recorded steps into the time grid ``t_grid``, of which the first len(Q) were filled; Q, V,
+    TAU, TAU_CMD (None without torque limits) and the controller states X, one row per filled
+    one) with everything derived from them: θ_d, θ̃, norms,
+    kinetic energy, the controller's recorded quantities and parameters. Shared by
+    :func:`simulate` and the batched simulator (:mod:`gvc_pin.batch`)."""
+    m = len(Q)
+    ctrl, model = controller, plant.model
+    t = t_grid[rows[:m]]
+    q_des, v_des, _ = sample(ctrl.trajectory, t)
+    if model.nq == model.nv:
+        e = q_des - Q
+    else:
+        e = np.array([pin.difference(model, a, b) for a, b in zip(Q, q_des, strict=True)]).reshape(m, model.nv)
+    data = model.createData()
+    ke = np.array([pin.computeKineticEnergy(model, data, a, b) for a, b in zip(Q, V, strict=True)])
+    recorded = ctrl.record(RunData(t, Q, V, X, model)) if m else {}
+    params = {**ctrl.params(), "conditions": list(plant.description)}
+    if limit is not None:
+        params["torque_limit"] = limit.tolist()
+    return SimulationResult(
+        controller=ctrl.name,
+        t=t,
+        q=Q,
+        v=V,
+        q_des=q_des,
+        v_des=v_des,
+        tau=TAU,
+        tau_cmd=TAU_CMD,
+        e=e,
+        e_norm=np.linalg.norm(e, axis=1),
+        ev_norm=np.linalg.norm(v_des - V, axis=1),
+        kinetic_energy=ke.reshape(m),
+        recorded=recorded,
+        label=getattr(ctrl, "label", None) or ctrl.name,
+        joint_names=tuple(_velocity_names(model)),
+        params=params,
+        dt=float(t_grid[1] - t_grid[0]) if len(t_grid) > 1 else 0.0,
+        sampled=every == 1,
+        record_every=int(rows[1] - rows[0]) if len(rows) > 1 else 1,
+        status="ok" if failure is None else "diverged",
+        message="" if failure is None else str(failure),
+        wall_time=wall_time,
+    )
 
 
 class _Noise:

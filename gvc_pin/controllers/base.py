@@ -100,6 +100,9 @@ class Controller:
     """K_D when a run does not give one (N m s/rad for a torque gain)."""
     options: ClassVar[tuple[str, ...]] = ("kd", "lam", "ordering")
     state_size: int = 0
+    batched: ClassVar[type | None] = None
+    """The law's batched form (:mod:`gvc_pin.controllers.batched`), built from the runs'
+    controllers, for :func:`gvc_pin.batch.simulate_batch`; ``None``: the controller runs alone."""
 
     def __init__(
         self,

@@ -9,6 +9,7 @@ import pinocchio as pin
 
 from ..gvc import quasi_velocities
 from .base import Controller, Recorded, Reference, RunData, Workspace
+from .batched import BatchedComputedTorque, BatchedGVCPD, BatchedPDGravity
 from .registry import register_controller
 from .sliding import factor_gain, factorization_along
 
@@ -21,6 +22,7 @@ class ComputedTorque(Controller):
     law = "τ = M(θ̈_d + 2Λ θ̃̇ + Λ² θ̃) + C θ̇ + G"
     source = "inverse dynamics control, Sciavicco and Siciliano (1996), Sec. 6.6"
     label = "computed torque"
+    batched = BatchedComputedTorque
 
     def params(self) -> dict[str, Any]:
         return {"lambda": self.Lambda.tolist()}
@@ -47,6 +49,7 @@ class PDGravity(Controller):
     law = "τ = G + K_D s"
     source = "PD with gravity compensation (Takegaki and Arimoto, 1981), on s = θ̃̇ + Λθ̃"
     label = "PD + gravity"
+    batched = BatchedPDGravity
 
     def torque(self, ws: Workspace, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
         s, _ = self.sliding(q, v, ref)
@@ -61,6 +64,7 @@ class GVCPD(Controller):
     law = "τ = G + Υ⁻ᵀ K_D Υ⁻¹ s"
     source = "Herman and Kozłowski, ICAR 2001 (set-point GVC PD), on s = θ̃̇ + Λθ̃"
     label = "GVC PD"
+    batched = BatchedGVCPD
 
     def torque(self, ws: Workspace, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
         s, _ = self.sliding(q, v, ref)

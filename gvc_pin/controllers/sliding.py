@@ -25,6 +25,7 @@ from scipy.linalg import blas, lapack
 from ..dynamics import mass_matrix_derivative
 from ..gvc import coriolis, factorize, quasi_kinetic_energy, quasi_velocities
 from .base import Controller, Recorded, Reference, RunData, Workspace
+from .batched import BatchedClassical, BatchedGVC, BatchedNQV
 from .registry import register_controller
 
 
@@ -99,6 +100,7 @@ class Classical(SlidingMode):
     source = "Slotine and Li, IJRR 6(3) 1987; the paper's eq. (8)"
     label = "CL (eq. 8)"
     color = "#d95319"
+    batched = BatchedClassical
 
     def feedback(self, ws: Workspace, q: np.ndarray, s: np.ndarray) -> np.ndarray:
         """K_D s."""
@@ -114,6 +116,7 @@ class GVC(SlidingMode):
     source = "Herman, the paper's eqs. (9)-(10); quasi-velocities of Loduha and Ravani, JAM 62, 1995"
     label = "GVC (eq. 10)"
     color = "#0072bd"
+    batched = BatchedGVC
 
     def feedback(self, ws: Workspace, q: np.ndarray, s: np.ndarray) -> np.ndarray:
         """Υ⁻ᵀ K_D Υ⁻¹ s = F K_D Fᵀ s (Remark 5): the whole of eqs. (9)-(10) beyond eq. (8)."""
@@ -159,6 +162,7 @@ class NQV(SlidingMode):
     source = "normalized quasi-velocities (Jain and Rodriguez, IEEE TRA 11(4) 1995; Herman and Kozłowski)"
     label = "NQV"
     default_kd = NQV_DEFAULT_KD
+    batched = BatchedNQV
 
     def feedback(self, ws: Workspace, q: np.ndarray, s: np.ndarray) -> np.ndarray:
         """Υₙ⁻ᵀ K_D Υₙ⁻¹ s = F N^½ K_D N^½ Fᵀ s."""

@@ -157,7 +157,10 @@ def _read_csv(path):
 
 def test_a_row_equals_the_same_gvc_sim_run(tmp_path):
     """The row's metrics against gvc-sim's files of the same options, recomputed here from
-    the CSV (np.trapezoid, numpy max) and summary.json."""
+    the CSV (np.trapezoid, numpy max) and summary.json. The study runs its points in lock-step
+    batches (gvc_pin.batch) and gvc-sim alone: the two agree to some 1e-13 of each quantity
+    (abaInParallel's WORLD convention against pin.aba's LOCAL one, numpy's Cholesky against
+    scipy's dpotrf), so the comparison is to REL, not exact."""
     options = {"robot": str(YASUKAWA), "kd": 27, "lambda": 6, "duration": 1.5, "sampled": True}
     out = tmp_path / "sim"
     assert gvc_sim([*to_argv(options), "--out", str(out), "--no-plots", "-q"]) == 0
@@ -169,14 +172,18 @@ def test_a_row_equals_the_same_gvc_sim_run(tmp_path):
         tau = np.column_stack([col[f"tau_{k}"] for k in (1, 2, 3)])
         after = col["t"] >= 1.0 - 1e-9
         assert row["status"] == "ok"
-        assert row["e_final"] == doc["results"][name]["at"]["1.5"]["e_norm"]
-        assert [row[f"peak_tau_{k}"] for k in (1, 2, 3)] == doc["results"][name]["max_abs_tau"]
-        assert row["e_int"] == pytest.approx(np.trapezoid(col["e_norm"], col["t"]), rel=1e-13)
-        assert row["e2_int"] == pytest.approx(np.trapezoid(col["e_norm"] ** 2, col["t"]), rel=1e-13)
-        assert row["effort"] == pytest.approx(np.trapezoid((tau**2).sum(axis=1), col["t"]), rel=1e-13)
-        assert row["e_max_after_tf"] == col["e_norm"][after].max()
+        assert row["e_final"] == pytest.approx(doc["results"][name]["at"]["1.5"]["e_norm"], rel=REL)
+        assert [row[f"peak_tau_{k}"] for k in (1, 2, 3)] == pytest.approx(doc["results"][name]["max_abs_tau"], rel=REL)
+        assert row["e_int"] == pytest.approx(np.trapezoid(col["e_norm"], col["t"]), rel=REL)
+        assert row["e2_int"] == pytest.approx(np.trapezoid(col["e_norm"] ** 2, col["t"]), rel=REL)
+        assert row["effort"] == pytest.approx(np.trapezoid((tau**2).sum(axis=1), col["t"]), rel=REL)
+        assert row["e_max_after_tf"] == pytest.approx(col["e_norm"][after].max(), rel=REL)
         rms = np.sqrt(np.trapezoid(col["e_norm"][after] ** 2, col["t"][after]) / 0.5)
-        assert row["e_rms_after_tf"] == pytest.approx(rms, rel=1e-12)
+        assert row["e_rms_after_tf"] == pytest.approx(rms, rel=REL)
+
+
+REL = 1e-9
+"""A batched run against the same run alone: they differ by some 1e-13 (see above)."""
 
 
 def test_failures_are_rows_not_exceptions():

@@ -1,7 +1,11 @@
 """One run of a study, in-process: gvc-sim's options -> robot, scenario, controllers -> rows.
 
-:func:`run_point` is the one place a study runs a simulation; :func:`run_chunk` is the task
-sent to a worker process (local or Dask). Loaded robots are cached per process.
+:func:`run_points` is the one place a study runs simulations; :func:`run_chunk` is the task
+sent to a worker process (local or Dask). The runs of a chunk that can share a batch (same
+robot, plant, time grid, control rate, recording and controller: :func:`batch_key`) advance in
+lock step (:func:`gvc_pin.batch.simulate_batch`), one batch per group in the worker's process;
+the others (controllers without a batched form, e.g. the adaptive laws) run alone. Loaded
+robots are cached per process.
 """
 
 from __future__ import annotations
@@ -9,17 +13,19 @@ from __future__ import annotations
 import argparse
 import math
 import warnings
+from dataclasses import replace
 from functools import cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..batch import can_batch, simulate_batch
 from ..cli import build_parser, configure
-from ..controllers import PAPER_CONTROLLERS
+from ..controllers import PAPER_CONTROLLERS, Controller
 from ..metrics import metrics
 from ..robot import Robot, ValidationWarning, load_robot
-from ..scenario import Scenario, run
+from ..scenario import Scenario, controllers_of, run
 from ..simulate import SimulationDiverged, time_grid
 from .spec import Point, to_argv
 
@@ -88,42 +94,134 @@ def _flat(values: dict[str, float | list[float]]) -> dict[str, float]:
     return out
 
 
-def run_point(options: dict[str, Any], keep: str | Path | None = None) -> list[dict[str, Any]]:
-    """Run one point (gvc-sim options by CLI name) with each of its controllers; one row per
-    controller: status ``ok`` with every metric, ``diverged`` with the time and joint, or
-    ``refused`` with the message. Never raises for a bad run. ``keep``: a directory for the
-    per-controller CSVs."""
-    try:
-        robot, scenario, controllers = prepare(to_argv(options))
-    except ValueError as exc:
-        return [_row("", "refused", str(exc))]
-    rows = []
-    for name in controllers:
+def _controller_rows(name: str, outcome, scenario: Scenario, keep: str | Path | None) -> dict[str, Any]:
+    """The row of one controller's run: its metrics, or why it did not finish."""
+    if isinstance(outcome, SimulationDiverged):
+        return _row(name, "diverged", str(outcome), outcome.t, outcome.joint)
+    if isinstance(outcome, ValueError):
+        return _row(name, "refused", str(outcome))
+    if keep is not None:
+        Path(keep).mkdir(parents=True, exist_ok=True)
+        outcome.to_csv(Path(keep) / f"{name}.csv")
+    return {**_row(name, "ok"), **_flat(metrics(outcome, scenario.t_f))}
+
+
+def batch_key(robot: Robot, scenario: Scenario, controller: Controller) -> tuple:
+    """What runs must share to advance in one batch: the robot (and its locked joints), the
+    plant's conditions (another URDF, model error and its seed, payload, friction), the time grid
+    (dt, duration, steps), the control rate, the recording and the controller (class, ordering).
+    Gains, start, goal, offset, torque limits and noise (with its seed) may differ."""
+    s = scenario
+    plant = (s.plant, s.model_error, s.seed if s.model_error > 0 else None, s.payload, s.payload_frame, s.friction)
+    return (
+        robot.source,
+        tuple(robot.locked),
+        plant,
+        s.dt,
+        s.duration,
+        s.max_steps,
+        s.control_every(),
+        s.recording(),
+        type(controller),
+        controller.ordering,
+    )
+
+
+def _simulate(prepared: list[tuple[Robot, Scenario, tuple[str, ...]] | None]) -> dict[tuple[int, str], Any]:
+    """Every controller run of the prepared points: (point index, controller) -> result, or the
+    SimulationDiverged / ValueError that stopped it. Runs whose controller has a batched form are
+    grouped by :func:`batch_key` and simulated in lock step (a group of one too, so that a row does
+    not depend on how the points were chunked); the others run alone."""
+    out: dict[tuple[int, str], Any] = {}
+    groups: dict[tuple, list[tuple[int, str, Controller]]] = {}
+    for i, prep in enumerate(prepared):
+        if prep is None:
+            continue
+        robot, scenario, names = prep
+        for name in names:
+            try:
+                controller = controllers_of(robot.model, scenario, (name,))[name]
+            except ValueError as exc:
+                out[i, name] = exc
+                continue
+            if can_batch(controller):
+                groups.setdefault(batch_key(robot, scenario, controller), []).append((i, name, controller))
+            else:
+                out[i, name] = _alone(robot, scenario, name)
+    for members in groups.values():
+        robot, scenario, _ = prepared[members[0][0]]
         try:
-            with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is reported by SimulationDiverged
-                result = run(robot, scenario, (name,))[name]
-        except SimulationDiverged as exc:
-            rows.append(_row(name, "diverged", str(exc), exc.t, exc.joint))
-            continue
+            with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is reported by the run's failure
+                batch = simulate_batch(
+                    scenario.make_plant(robot),
+                    [c for _, _, c in members],
+                    np.array([prepared[i][1].initial_state(robot.model)[0] for i, _, _ in members]),
+                    np.array([prepared[i][1].initial_state(robot.model)[1] for i, _, _ in members]),
+                    scenario.duration,
+                    scenario.dt,
+                    conditions=[prepared[i][1].conditions(robot.model) for i, _, _ in members],
+                    record_every=scenario.recording(),
+                    max_steps=scenario.max_steps,
+                )
         except ValueError as exc:
-            rows.append(_row(name, "refused", str(exc)))
+            for i, name, _ in members:
+                out[i, name] = exc
             continue
-        rows.append({**_row(name, "ok"), **_flat(metrics(result, scenario.t_f))})
-        if keep is not None:
-            Path(keep).mkdir(parents=True, exist_ok=True)
-            result.to_csv(Path(keep) / f"{name}.csv")
+        for (i, name, _), result, failure in zip(members, batch.results, batch.failures, strict=True):
+            out[i, name] = failure if failure is not None else replace(result, robot=robot.name)
+    return out
+
+
+def _alone(robot: Robot, scenario: Scenario, name: str):
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is reported by SimulationDiverged
+            return run(robot, scenario, (name,))[name]
+    except (SimulationDiverged, ValueError) as exc:
+        return exc
+
+
+def _prepared(options: dict[str, Any]):
+    try:
+        return prepare(to_argv(options)), None
+    except ValueError as exc:
+        return None, exc
+
+
+def run_points(
+    options: list[dict[str, Any]], keep: list[str | Path | None] | None = None
+) -> list[list[dict[str, Any]]]:
+    """The rows of several points (gvc-sim options by CLI name), one list per point, one row per
+    controller: status ``ok`` with every metric, ``diverged`` with the time and joint, or
+    ``refused`` with the message. Never raises for a bad run. Runs that can share a batch are
+    simulated in lock step (:mod:`gvc_pin.batch`); ``keep``: per point, a directory for its
+    per-controller CSVs (or None)."""
+    keep = keep or [None] * len(options)
+    prepared, refused = zip(*(_prepared(o) for o in options), strict=True) if options else ((), ())
+    outcomes = _simulate(list(prepared))
+    rows = []
+    for i, (prep, exc) in enumerate(zip(prepared, refused, strict=True)):
+        if prep is None:
+            rows.append([_row("", "refused", str(exc))])
+            continue
+        _, scenario, names = prep
+        rows.append([_controller_rows(name, outcomes[i, name], scenario, keep[i]) for name in names])
     return rows
+
+
+def run_point(options: dict[str, Any], keep: str | Path | None = None) -> list[dict[str, Any]]:
+    """Run one point (gvc-sim options by CLI name) with each of its controllers: the rows of
+    :func:`run_points` for that point alone (the same numbers as in any chunk)."""
+    return run_points([options], [keep])[0]
 
 
 def run_chunk(points: list[Point], keep: str | None = None) -> list[dict[str, Any]]:
     """The rows of several points (a worker's task): run id, varied parameters, seed, then
-    :func:`run_point`'s columns."""
+    :func:`run_point`'s columns; the points' runs that can share a batch advance in lock step."""
+    where = [None if keep is None else Path(keep) / f"{p.run:06d}" for p in points]
     rows = []
-    for p in points:
-        where = None if keep is None else Path(keep) / f"{p.run:06d}"
-        for row in run_point(p.options, where):
-            rows.append({"run": p.run, **p.params, "seed": p.seed, **row})
+    for p, point_rows in zip(points, run_points([p.options for p in points], where), strict=True):
+        rows.extend({"run": p.run, **p.params, "seed": p.seed, **row} for row in point_rows)
     return rows
 
 
-__all__ = ["STATUSES", "parse", "prepare", "robot_of", "run_chunk", "run_point"]
+__all__ = ["STATUSES", "batch_key", "parse", "prepare", "robot_of", "run_chunk", "run_point", "run_points"]

@@ -69,7 +69,8 @@ def can_batch(controller: Controller) -> bool:
 class BatchResult:
     """The runs of a batch, in the order given: ``results[i]`` as :func:`~gvc_pin.simulate.simulate`
     returns it with ``on_divergence="return"``, ``failures[i]`` the
-    :class:`~gvc_pin.simulate.SimulationDiverged` of a diverged run (None otherwise)."""
+    :class:`~gvc_pin.simulate.SimulationDiverged` of a diverged run (None otherwise);
+    ``wall_time`` the integration's (without building the results)."""
 
     results: tuple[SimulationResult, ...]
     failures: tuple[SimulationDiverged | None, ...]
@@ -177,6 +178,7 @@ def simulate_batch(
     max_steps: int = MAX_STEPS,
     num_threads: int = DEFAULT_THREADS,
     mass: str = "crba",
+    results: bool = True,
 ) -> BatchResult:
     """Integrate B runs in lock step with fixed-step RK4, as :func:`gvc_pin.simulate.simulate`
     integrates one: run i has controller ``controllers[i]`` (all of one class that has a batched
@@ -184,7 +186,9 @@ def simulate_batch(
     and conditions ``conditions[i]`` (or one :class:`~gvc_pin.simulate.Conditions` for all; the
     control rate must be shared). ``num_threads``: threads of the Pinocchio parallel calls;
     ``mass``: how the laws that factor M get it (``"crba"``, one CRBA per run, or ``"rnea"``, its
-    columns from batched RNEA). Every option is checked before the integration starts."""
+    columns from batched RNEA). ``results=False`` skips building the results (``results`` is
+    then empty; for timing the integration). Every option is checked before the integration
+    starts."""
     plant = plant if isinstance(plant, Plant) else Plant(plant)
     model = plant.model
     B = len(controllers)
@@ -236,8 +240,8 @@ def simulate_batch(
     with threadpool_limits(limits=1, user_api="blas"):
         run.integrate()
         wall = time.perf_counter() - start
-        results = tuple(run.result(i, wall / B) for i in range(B))
-    return BatchResult(results, tuple(run.failure), wall)
+        built = tuple(run.result(i, wall / B) for i in range(B)) if results else ()
+    return BatchResult(built, tuple(run.failure), wall)
 
 
 class _Batch:

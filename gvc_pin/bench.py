@@ -3,7 +3,9 @@
 Every figure is a median over repeats, in microseconds, measured in one process. The
 comparator of the whole run is :func:`naive_run`: the same job written the straightforward way,
 with crba + computeCoriolisMatrix + computeGeneralizedGravity + aba at every RK4 stage and
-numpy for the rest (the GVC law exactly as eqs. 9-10 write it, with the exact Υ̇).
+numpy for the rest (the GVC law exactly as eqs. 9-10 write it, with the exact Υ̇). The batched
+lock-step simulator (:mod:`gvc_pin.batch`) is timed against the batch size (``--bench``) and on
+a 1000-run gain study against 1000 naive runs (``--bench-batch``).
 """
 
 from __future__ import annotations
@@ -16,10 +18,11 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from .controllers import PAPER_CONTROLLERS
+from .controllers import PAPER_CONTROLLERS, available_controllers
 from .gvc import ORDERINGS
 from .robot import Robot, load_robot
 from .scenario import Scenario, controllers_of, default_scenario, run
+from .simulate import time_grid
 from .trajectory import sample
 
 CL, GVC = PAPER_CONTROLLERS
@@ -197,6 +200,7 @@ def bench(robot: Robot, scenario: Scenario) -> dict[str, dict[str, float]]:
             "naive loop": naive_step,
         },
         "ratios": ratios,
+        **batch_rows(robot, scenario),
     }
 
 
@@ -272,3 +276,138 @@ def chain_robot(n: int) -> Robot:
     model.gravity.linear = np.array([0.0, 0.0, -9.81])
     geom = pin.GeometryModel()
     return Robot(model.name, "generated", model, geom, geom, pin.neutral(model))
+
+
+BATCH_SIZES = (1, 10, 100, 1000)
+"""The batch sizes of ``--bench``'s batched section."""
+STUDY_RUNS = 1000
+"""Runs per law of ``--bench-batch``'s gain study."""
+
+
+def _batchable(model: pin.Model, scenario: Scenario) -> dict[str, object]:
+    """One built controller of every registered law that has a batched form (the ordering of
+    ``scenario``), by name."""
+    from .batch import can_batch
+
+    built = controllers_of(model, scenario, available_controllers())
+    return {name: c for name, c in built.items() if can_batch(c)}
+
+
+def _gain_controllers(model: pin.Model, scenario: Scenario, name: str, B: int) -> list:
+    """B controllers ``name`` of ``scenario`` with K_D from 3 to 30 (a gain study; the default
+    K_D's scale for a rate gain)."""
+    base = _batchable(model, scenario)[name].K_D.max() / 9.0
+    return [controllers_of(model, scenario.with_(kd=float(k * base)), (name,))[name] for k in np.linspace(3, 30, B)]
+
+
+def _raw_batched(model: pin.Model, B: int, threads: int = 1) -> dict[str, Callable[[], object]]:
+    """The batched Pinocchio and numpy calls of one RK4 stage, on B random states."""
+    from .controllers.batched import mass_matrices, mass_matrices_rnea
+    from .dynamics import without_gravity
+
+    rng = np.random.default_rng(0)
+    q = np.array([pin.randomConfiguration(model) for _ in range(B)])
+    v = rng.uniform(-1, 1, (B, model.nv))
+    pool, pool0, data = (
+        pin.ModelPool(model, threads),
+        pin.ModelPool(without_gravity(model), threads),
+        model.createData(),
+    )
+    out = np.empty_like(v)
+    M = mass_matrices(model, data, q)
+    return {
+        "rneaInParallel": lambda: pin.rneaInParallel(threads, pool, q.T, v.T, v.T, out.T),
+        "abaInParallel": lambda: pin.abaInParallel(threads, pool, q.T, v.T, v.T, out.T),
+        "M: one crba per run (the default)": lambda: mass_matrices(model, data, q, M),
+        "M: its columns by one rneaInParallel": lambda: mass_matrices_rnea(threads, pool0, q),
+        "numpy cholesky of the stack of M": lambda: np.linalg.cholesky(M),
+    }
+
+
+def batch_rows(robot: Robot, scenario: Scenario, sizes: tuple[int, ...] = BATCH_SIZES) -> dict[str, dict[str, float]]:
+    """``--bench``'s batched section: µs per run and RK4 step of each batched law against the
+    batch size B (the integration, 1 thread, median of 3), and the batched raw calls per state."""
+    from .batch import simulate_batch
+    from .plant import nominal
+
+    model = robot.model
+    q0, _ = scenario.initial_state(model)
+    plant = nominal(model)
+    per_step: dict[str, float] = {}
+    for name in _batchable(model, scenario):
+        for B in sizes:
+            ctrls = _gain_controllers(model, scenario, name, B)
+            steps = max(5, min(100, 10_000 // B))
+            walls = []
+            for _ in range(3):
+                out = simulate_batch(
+                    plant, ctrls, np.tile(q0, (B, 1)), None, steps * scenario.dt, scenario.dt, results=False
+                )
+                walls.append(out.wall_time)
+            per_step[f"{name}, B = {B}"] = statistics.median(walls) / (B * steps) * 1e6
+    B = max(sizes)
+    raw = {f"{k}, B = {B}": us / B for k, us in median_us(_raw_batched(model, B), repeat=5).items()}
+    return {
+        "batched RK4 step, 1 thread [µs per run and step]": per_step,
+        "batched raw call, 1 thread [µs per state]": raw,
+    }
+
+
+def bench_batched(robot: Robot, scenario: Scenario, naive_runs: int = 3) -> dict[str, dict[str, float]]:
+    """The table of ``gvc-sim --bench-batch``: the gain study (STUDY_RUNS runs of ``scenario``
+    with K_D from 3 to 30 for each of the paper's laws, every SimulationResult built) batched,
+    against STUDY_RUNS × :func:`naive_run` (timed ``naive_runs`` times, before, between and after
+    the batches, and scaled); then the thread count of the Pinocchio parallel calls, on a
+    100-run batch of the integration."""
+    from .batch import simulate_batch
+    from .plant import nominal
+
+    warm_up()
+    model, B = robot.model, STUDY_RUNS
+    q0, _ = scenario.initial_state(model)
+    plant = nominal(model)
+    naive = [sum(naive_run(model, scenario).values())]
+    study: dict[str, float] = {}
+    total = integration = 0.0
+    for name in PAPER_CONTROLLERS:
+        ctrls = _gain_controllers(model, scenario, name, B)
+        start = time.perf_counter()
+        out = simulate_batch(
+            plant, ctrls, np.tile(q0, (B, 1)), None, scenario.duration, scenario.dt, scenario.sampled,
+            record_every=scenario.recording(),
+        )  # fmt: skip
+        wall = time.perf_counter() - start
+        total, integration = total + wall, integration + out.wall_time
+        study[f"{name}: {B} runs batched, with every SimulationResult [s]"] = wall
+        study[f"{name}: of which the integration [s]"] = out.wall_time
+        naive.extend(sum(naive_run(model, scenario).values()) for _ in range(max(1, (naive_runs - 1) // 2)))
+    naive_study = statistics.median(naive) * B
+    steps = len(time_grid(scenario.duration, scenario.dt)) - 1
+    n_laws = len(PAPER_CONTROLLERS)
+    study["the study batched, both laws [s]"] = total
+    study[f"{B} x naive_run, both laws (median of {len(naive)}, scaled) [s]"] = naive_study
+    study["batched, per run and step, with the results [µs]"] = total / (n_laws * B * steps) * 1e6
+    study["naive_run, per run and step [µs]"] = naive_study / (n_laws * B * steps) * 1e6
+    study["ratio batched / naive (target <= 1/15)"] = total / naive_study
+    study["ratio batched integration / naive"] = integration / naive_study
+    threads: dict[str, float] = {}
+    short = scenario.with_(duration=min(scenario.duration, 50 * scenario.dt))
+    ctrls = _gain_controllers(model, scenario, PAPER_CONTROLLERS[-1], 100)
+    for th in (1, 2):
+        walls = []
+        for _ in range(3):
+            out = simulate_batch(
+                plant, ctrls, np.tile(q0, (100, 1)), None, short.duration, short.dt, num_threads=th, results=False
+            )
+            walls.append(out.wall_time)
+        threads[f"{PAPER_CONTROLLERS[-1]}, B = 100, {th} thread(s)"] = statistics.median(walls) / (100 * 50) * 1e6
+    title = f"gain study: {B} runs x {n_laws} laws, K_D 3 to 30, {scenario.duration:g} s at dt = {scenario.dt:g}"
+    return {title: study, "threads of the parallel calls [µs per run and step]": threads}
+
+
+def format_bench_batched(robot: Robot, table: dict[str, dict[str, float]]) -> str:
+    lines = [f"{robot.name}: nv = {robot.nv}, batched lock-step simulation, in one process"]
+    for section, rows in table.items():
+        lines.append(f"\n{section}")
+        lines.extend(f"  {name:<62}{value:>12.4g}" for name, value in rows.items())
+    return "\n".join(lines)

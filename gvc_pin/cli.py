@@ -229,6 +229,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=_out, default=Path("results"), help="output directory (default results/)")
     p.add_argument("--bench", action="store_true", help="time the controllers, an RK4 step and raw Pinocchio calls")
     p.add_argument(
+        "--bench-batch",
+        action="store_true",
+        help="time the batched lock-step simulator on a 1000-run gain study of both paper laws against the naive loop",
+    )
+    p.add_argument(
         "--bench-scaling",
         action="store_true",
         help="time the controllers against nv: the paper's arm, ur5, panda (no fingers) and a 30-link chain",
@@ -400,7 +405,7 @@ def apply_scenario_file(args: argparse.Namespace, parser: argparse.ArgumentParse
         raise UsageError(
             f"--scenario {path}: not readable ({type(exc).__name__}: nested too deep or too large); fix the file"
         ) from None
-    skip = ("help", "scenario", "list_robots", "bench_scaling", "view_loops")  # not run settings
+    skip = ("help", "scenario", "list_robots", "bench_scaling", "bench_batch", "view_loops")  # not run settings
     actions = {a.dest: a for a in parser._actions if a.dest not in skip}
     by_name = {next((s[2:] for s in a.option_strings if s.startswith("--")), a.dest): a for a in actions.values()}
     for key, value in table.items():
@@ -769,6 +774,11 @@ def _main(argv: list[str]) -> int:
             from .bench import bench, format_bench
 
             print(format_bench(robot, bench(robot, scenario)))
+            return 0
+        if args.bench_batch:
+            from .bench import bench_batched, format_bench_batched
+
+            print(format_bench_batched(robot, bench_batched(robot, scenario)))
             return 0
         steps = len(time_grid(scenario.duration, scenario.dt, scenario.max_steps)) - 1
         if not args.quiet:

@@ -355,6 +355,7 @@ def test_a_matrix_that_is_not_positive_definite_gives_its_row_nan():
     for ordering in ORDERINGS:
         _, ok = cholesky_stack(M, ordering == "loduha-ravani")
         assert ok.tolist() == [True, False, True, False]
+        assert cholesky_stack(M[[0, 2]], ordering == "loduha-ravani")[1] is None
         out = factor_gain_stack(M, np.full((4, 3), 4.0), np.ones((4, 3)), ordering, normalized=False)
         assert np.isnan(out[[1, 3]]).all()
         np.testing.assert_allclose(out[[0, 2]], 4.0, rtol=1e-15)

@@ -59,17 +59,18 @@ def mass_matrices_rnea(num_threads: int, pool0: pin.ModelPool, q: np.ndarray) ->
     return np.swapaxes(cols.reshape(B, nv, nv), 1, 2)  # cols[i, j] = M_i e_j
 
 
-def cholesky_stack(M: np.ndarray, lower: bool) -> tuple[np.ndarray, np.ndarray]:
-    """(C, ok): M = C Cᵀ with C lower (``lower``) or upper, for each matrix of the stack; rows
-    whose M is not positive definite (or not finite) have ok False and C the identity."""
+def cholesky_stack(M: np.ndarray, lower: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    """(C, ok): M = C Cᵀ with C lower (``lower``) or upper, for each matrix of the stack; ok is
+    None when every M is positive definite, else a mask whose False rows (M not positive definite
+    or not finite) have C the identity."""
     J = M if lower else M[:, ::-1, ::-1]  # the reversal turns the upper factorization into a lower one
-    ok = np.ones(len(M), dtype=bool)
     try:
         C = np.linalg.cholesky(J)
-        if not np.isfinite(C).all():
+        if not np.isfinite(C.sum()):
             raise np.linalg.LinAlgError
+        ok = None
     except np.linalg.LinAlgError:  # find the runs that failed, factor the others
-        C = np.empty_like(J)
+        C, ok = np.empty_like(J), np.ones(len(M), dtype=bool)
         for i, Mi in enumerate(J):
             try:
                 C[i] = np.linalg.cholesky(Mi)
@@ -92,7 +93,8 @@ def factor_gain_stack(M: np.ndarray, K_D: np.ndarray, s: np.ndarray, ordering: s
         c = np.diagonal(C, axis1=1, axis2=2)
         w *= K_D / (c * c)
     out = np.einsum("bij,bj->bi", C, w)
-    out[~ok] = np.nan
+    if ok is not None:
+        out[~ok] = np.nan
     return out
 
 
@@ -129,8 +131,7 @@ class BatchedLaw:
         self.data = self.model.createData()
         self.euclidean = first.euclidean
         self.damping, self.damped = first.damping, first.damped
-        self._out = np.empty((len(controllers), self.model.nv))
-        self._out0 = np.empty_like(self._out)
+        self._zero = np.zeros((len(controllers), self.model.nv))
         self._M = np.empty((len(controllers), self.model.nv, self.model.nv))
 
     def select(self, rows: np.ndarray) -> None:
@@ -156,12 +157,13 @@ class BatchedLaw:
         a_r += ref[2]
         return s, a_r
 
-    def rnea(self, q: np.ndarray, v, a, gravity: bool = True) -> np.ndarray:
-        """rnea (rnea₀ without gravity) of every row, one ``rneaInParallel`` call (a fresh array)."""
+    def rnea(self, q: np.ndarray, v: np.ndarray | None, a: np.ndarray | None, gravity: bool = True) -> np.ndarray:
+        """rnea (rnea₀ without gravity) of every row, one ``rneaInParallel`` call (a fresh array);
+        None for zero velocities or accelerations."""
         b = q.shape[0]
         out = np.empty((b, self.model.nv))
-        v = v if np.shape(v) == out.shape else np.broadcast_to(v, out.shape)
-        a = a if np.shape(a) == out.shape else np.broadcast_to(a, out.shape)
+        zero = self._zero[:b]
+        v, a = zero if v is None else v, zero if a is None else a
         pin.rneaInParallel(self.num_threads, self.pool if gravity else self.pool0, q.T, v.T, a.T, out.T)
         return out
 
@@ -190,7 +192,7 @@ class BatchedSlidingMode(BatchedLaw):
         s, a_r = self.sliding(q, v, ref)
         half_s = 0.5 * s
         tau = self.rnea(q, v + half_s, a_r)
-        tau -= self.rnea(q, half_s, 0.0, gravity=False)
+        tau -= self.rnea(q, half_s, None, gravity=False)
         tau = self.compensated(tau, v)
         tau += self.feedback(q, s)
         return tau
@@ -238,7 +240,7 @@ class BatchedPDGravity(BatchedLaw):
 
     def torque(self, q, v, ref):
         s, _ = self.sliding(q, v, ref)
-        return self.rnea(q, 0.0, 0.0) + self.K_D * s
+        return self.rnea(q, None, None) + self.K_D * s
 
 
 class BatchedGVCPD(BatchedLaw):
@@ -247,7 +249,7 @@ class BatchedGVCPD(BatchedLaw):
     def torque(self, q, v, ref):
         s, _ = self.sliding(q, v, ref)
         tau = factor_gain_stack(self.mass_matrices(q), self.K_D, s, self.ordering, False)
-        tau += self.rnea(q, 0.0, 0.0)
+        tau += self.rnea(q, None, None)
         return tau
 
 

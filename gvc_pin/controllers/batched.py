@@ -21,7 +21,10 @@ of the reversed M, reversed back); F = C diag(C)⁻¹, N = diag(C)², so F K_D F
 and F N^½ K_D N^½ Fᵀ = C diag(K_D) Cᵀ. Pinocchio has no batched CRBA: M of a batch is one
 ``pin.crba`` per run on one Data (``mass="crba"``, the default), or its columns
 M e_j = rnea₀(θ, 0, e_j) from one ``rneaInParallel`` call on B·nv states (``mass="rnea"``);
-``gvc-sim --bench`` times both.
+``gvc-sim --bench`` times both. Measured on the paper's arm at B = 1000, one thread, on the shared
+2-core machine: 0.7-1.4 µs per run by CRBA against 1.2-1.7 µs by RNEA columns (beside 0.4-0.5 µs
+for one rneaInParallel state and 0.7-0.9 µs for one abaInParallel state), so CRBA is the default;
+M is then the largest single cost of a GVC stage.
 
 A run whose M is not positive definite gets a torque of NaN (its row only): the simulator then
 asks the run's own controller, which raises the single run's error.

@@ -244,6 +244,31 @@ def test_a_diverging_run_drops_out_alone(yasukawa, name, ordering, every):
     _assert_same(batch, alone)
 
 
+@pytest.mark.parametrize("name", ["gvc", "gvc-pd", "nqv", "classical"])
+@pytest.mark.parametrize("every", [0, 2])
+def test_a_law_that_cannot_factor_m_fails_as_the_single_run(name, every):
+    """Link 2 has no mass and no inertia: M is singular. The laws that factor M fail at t = 0 at
+    the first stage (nothing recorded) with the single run's message and joint, found by asking
+    the run's own controller; the classical law's state blows up instead, as alone."""
+    model = pin.Model()
+    j1 = model.addJoint(0, pin.JointModelRY(), pin.SE3.Identity(), "j1")
+    model.appendBodyToJoint(j1, pin.Inertia(1.0, np.array([0, 0, 0.1]), np.eye(3) * 0.01), pin.SE3.Identity())
+    j2 = model.addJoint(j1, pin.JointModelRY(), pin.SE3(np.eye(3), np.array([0, 0, 0.2])), "j2")
+    model.appendBodyToJoint(j2, pin.Inertia.Zero(), pin.SE3.Identity())
+    model.gravity.linear = np.array([0, 0, -9.81])
+    sc = Scenario(start=(0.0, 0.0), goal=(0.5, 0.5), duration=0.1)
+    c = controllers_of(model, sc, (name,))[name]
+    q0 = sc.initial_state(model)[0]
+    conditions = Conditions(control_every=every)
+    with np.errstate(all="ignore"):
+        alone = simulate(model, c, q0, None, 0.1, 0.005, conditions=conditions, on_divergence="return")
+        batch = simulate_batch(model, [c, c], np.array([q0, q0]), None, 0.1, 0.005, conditions=conditions)
+    for r, failure in zip(batch.results, batch.failures, strict=True):
+        assert (r.status, r.message, len(r.t)) == (alone.status, alone.message, len(alone.t))
+        assert failure is not None and failure.joint == ("j2" if name != "classical" else "j1")
+    assert ("not positive definite" in alone.message) == (name != "classical") and len(alone.t) <= 1
+
+
 def test_the_runs_of_one_batch_share_a_control_rate_and_a_law(yasukawa):
     model, sc = yasukawa.model, paper_scenario().with_(duration=0.1)
     q0 = np.tile(sc.initial_state(model)[0], (2, 1))

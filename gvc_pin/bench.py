@@ -10,8 +10,11 @@ a 1000-run gain study against 1000 naive runs (``--bench-batch``).
 
 from __future__ import annotations
 
+import contextlib
+import io
 import itertools
 import statistics
+import tempfile
 import time
 from collections.abc import Callable
 
@@ -77,12 +80,12 @@ def _torque_call(controller, scenario: Scenario, q: np.ndarray, v: np.ndarray) -
     """One torque evaluation per call, cycling over the stage times (prepared, as simulate does)."""
     times = stage_times(scenario)
     q_d, v_d, a_d = sample(controller.trajectory, times)
-    ws = controller.workspace()
+    ws, x = controller.workspace(), controller.initial_state()
     stages = itertools.cycle(list(zip(times.tolist(), zip(q_d, v_d, a_d, strict=True), strict=True)))
 
     def call():
         t, ref = next(stages)
-        return controller.torque(ws, t, q, v, ref)
+        return controller.torque_and_rate(ws, t, q, v, ref, x) if x.size else controller.torque(ws, t, q, v, ref)
 
     return call
 
@@ -154,14 +157,17 @@ def naive_run(model: pin.Model, scenario: Scenario) -> dict[str, float]:
     return out
 
 
-def bench(robot: Robot, scenario: Scenario) -> dict[str, dict[str, float]]:
-    """The table of ``gvc-sim --bench``: per-call costs (µs) and their ratios."""
+def bench(robot: Robot, scenario: Scenario, chosen: tuple[str, ...] = PAPER_CONTROLLERS) -> dict[str, dict[str, float]]:
+    """The table of ``gvc-sim --bench``: per-call costs (µs) and their ratios; the torque of every
+    ``chosen`` controller (``--controller``) is timed beside the paper's pair."""
     warm_up()
     model = robot.model
     q, _ = scenario.initial_state(model)
     v = np.full(model.nv, 0.7)
     lr, jr = (controllers_of(model, scenario.with_(ordering=o), PAPER_CONTROLLERS) for o in ORDERINGS)
     controllers = {CL: lr[CL], f"{GVC} (loduha-ravani)": lr[GVC], f"{GVC} (jain-rodriguez)": jr[GVC]}
+    others = tuple(n for n in chosen if n not in PAPER_CONTROLLERS)
+    controllers.update(controllers_of(model, scenario, others))
     timed = median_us(
         {**_raw_calls(model, q, v), **{name: _torque_call(c, scenario, q, v) for name, c in controllers.items()}}
     )
@@ -191,6 +197,8 @@ def bench(robot: Robot, scenario: Scenario) -> dict[str, dict[str, float]]:
         "RK4 step gvc / (4 aba)": rk4[GVC] / (4 * raw["aba"]),
         "gvc-sim run / naive loop, per simulated step": ours_step / naive_step,
     }
+    whole = end_to_end(robot, scenario)
+    ratios["gvc-sim command (30 s - 3 s) / naive loop, per step"] = whole["per step, both laws"] / naive_step
     return {
         "raw Pinocchio call [µs]": raw,
         "torque evaluation at the RK4 stage times [µs]": per_call,
@@ -199,8 +207,33 @@ def bench(robot: Robot, scenario: Scenario) -> dict[str, dict[str, float]]:
             "gvc-sim run": ours_step,
             "naive loop": naive_step,
         },
+        "gvc-sim command, files and figures written [s, µs]": whole,
         "ratios": ratios,
         **batch_rows(robot, scenario),
+    }
+
+
+def end_to_end(robot: Robot, scenario: Scenario, long: float = 30.0, short: float = 3.0) -> dict[str, float]:
+    """The whole ``gvc-sim`` command as a user meets it (both laws, CSVs, summary.json and every
+    figure written): the wall time of a run of ``long`` seconds minus one of ``short``, per
+    simulated step of each law, so that the fixed costs (imports, drawing) cancel out."""
+    from .cli import main
+
+    argv = [robot.source, "--dt", repr(scenario.dt), "-q"] + (
+        ["--lock", ",".join(robot.locked)] if robot.locked else []
+    )
+    wall = {}
+    with tempfile.TemporaryDirectory() as out, contextlib.redirect_stderr(io.StringIO()):  # its warnings
+        for duration in (short, long, short, long):  # interleaved, the second of each counts
+            start = time.perf_counter()
+            if main([*argv, "--duration", repr(duration), "--out", out]) != 0:
+                raise RuntimeError(f"gvc-sim {' '.join(argv)} --duration {duration} failed")
+            wall[duration] = time.perf_counter() - start
+    steps = round((long - short) / scenario.dt)
+    return {
+        f"{short:g} s run [s]": wall[short],
+        f"{long:g} s run [s]": wall[long],
+        "per step, both laws": (wall[long] - wall[short]) / (2 * steps) * 1e6,
     }
 
 
@@ -258,7 +291,7 @@ def format_bench(robot: Robot, table: dict[str, dict[str, float]]) -> str:
     for section, rows in table.items():
         lines.append(f"\n{section}")
         for name, value in rows.items():
-            lines.append(f"  {name:<52}{value:>10.2f}{'x' if section == 'ratios' else ''}")
+            lines.append(f"  {name:<56}{value:>10.2f}{'x' if section == 'ratios' else ''}")
     return "\n".join(lines)
 
 

@@ -161,6 +161,7 @@ class NQV(SlidingMode):
     law = "π_ν = ν̇_r + C_ν(θ, ν) ν_r + K_D s_ν, s_ν = Υₙ⁻¹ s, Υₙ = Υ N^(-1/2), τ = Υₙ⁻ᵀ π_ν + G"
     source = "normalized quasi-velocities (Jain and Rodriguez, IEEE TRA 11(4) 1995; Herman and Kozłowski)"
     label = "NQV"
+    color = "#2ca02c"
     default_kd = NQV_DEFAULT_KD
     batched = BatchedNQV
 

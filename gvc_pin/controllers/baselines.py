@@ -9,6 +9,7 @@ import pinocchio as pin
 
 from ..gvc import quasi_velocities
 from .base import Controller, Recorded, Reference, RunData, Workspace
+from .batched import BatchedComputedTorque, BatchedGVCPD, BatchedPDGravity
 from .registry import register_controller
 from .sliding import factor_gain, factorization_along
 
@@ -22,6 +23,7 @@ class ComputedTorque(Controller):
     source = "inverse dynamics control, Sciavicco and Siciliano (1996), Sec. 6.6"
     label = "computed torque"
     color = "#9467bd"
+    batched = BatchedComputedTorque
 
     def params(self) -> dict[str, Any]:
         return {"lambda": self.Lambda.tolist()}
@@ -49,6 +51,7 @@ class PDGravity(Controller):
     source = "PD with gravity compensation (Takegaki and Arimoto, 1981), on s = θ̃̇ + Λθ̃"
     label = "PD + gravity"
     color = "#8c564b"
+    batched = BatchedPDGravity
 
     def torque(self, ws: Workspace, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
         s, _ = self.sliding(q, v, ref)
@@ -64,6 +67,7 @@ class GVCPD(Controller):
     source = "Herman and Kozłowski, ICAR 2001 (set-point GVC PD), on s = θ̃̇ + Λθ̃"
     label = "GVC PD"
     color = "#e377c2"
+    batched = BatchedGVCPD
 
     def torque(self, ws: Workspace, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
         s, _ = self.sliding(q, v, ref)

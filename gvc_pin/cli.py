@@ -222,7 +222,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--noise", type=_pair, metavar="SIGMA_Q,SIGMA_V", help="Gaussian noise on the θ, θ̇ the controller reads"
     )
     c.add_argument("--control-rate", type=_positive, metavar="HZ", help="run the controller at HZ, zero-order hold")
-    c.add_argument("--gamma", type=_nonnegative_numbers, help="adaptation rate γ of the adaptive laws, relative to each body's size (default 0.003)")
+    c.add_argument(
+        "--gamma",
+        type=_nonnegative_numbers,
+        help="adaptation rate γ of the adaptive laws, relative to each body's size (default 0.003)",
+    )
     p.add_argument("--record-every", type=_whole, metavar="K", help="record every K-th RK4 step (default: ~5 ms apart)")
     p.add_argument("--record-dt", type=_positive, metavar="T", help="record a step every T seconds (rounded to steps)")
     p.add_argument("--max-steps", type=_whole, help=f"refuse runs of more RK4 steps than this (default {MAX_STEPS})")

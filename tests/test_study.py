@@ -430,3 +430,24 @@ def test_several_robots_share_one_table(tmp_path):
     peaks = [f"peak_tau_{k}" for k in range(1, 7)]
     assert list(df.columns[-8:-2]) == peaks
     assert df.loc[:1, peaks[3:]].isna().all().all() and df.loc[2:, peaks].notna().all().all()
+
+
+def test_runs_batch_only_with_other_runs_of_their_plant():
+    """A batch of one costs about twice a single run: a run is batched when another run of the study
+    has its plant (robot, plant conditions, time grid), whatever its gains, start, limits or noise."""
+    from gvc_pin.study.runner import batchable
+    from gvc_pin.study.spec import Point
+
+    base = {"robot": "yasukawa", "duration": 1}
+    points = [
+        Point(0, {**base, "kd": 3}, {}),
+        Point(1, {**base, "model-error": 20, "seed": 1}, {}),
+        Point(2, {**base, "kd": 9, "noise": [0.001, 0.01], "seed": 4}, {}),  # a noise seed does not change the plant
+        Point(3, {**base, "model-error": 20, "seed": 2}, {}),  # another plant
+        Point(4, {**base, "payload": 2.0}, {}),
+    ]
+    out = batchable(points)
+    assert sorted(p.run for p in out) == [0, 1, 2, 3, 4]
+    assert {p.run: p.batch for p in out} == {0: True, 1: False, 2: True, 3: False, 4: False}
+    runs = [p.run for p in out]
+    assert abs(runs.index(0) - runs.index(2)) == 1  # one group, side by side for the chunks

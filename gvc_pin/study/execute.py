@@ -17,7 +17,7 @@ from typing import Any
 
 import pandas as pd
 
-from .runner import prepare, run_chunk, run_point
+from .runner import batchable, prepare, run_chunk, run_point
 from .spec import Point, Study, StudyError, to_argv
 from .store import done_runs, open_dir, read_parts, tidy, write_part, write_table
 
@@ -166,7 +166,7 @@ def execute(
     rerun; no run's failure stops the study."""
     open_dir(out, study, restart)
     done = done_runs(out)
-    todo = [p for p in absolute(study.points) if p.run not in done]
+    todo = batchable([p for p in absolute(study.points) if p.run not in done])
     if log is not None:
         log(f"{len(study.points)} runs, {len(done)} already done, {len(todo)} to do")
     keep = str((out / "runs").resolve()) if keep_runs else None

@@ -11,8 +11,10 @@ robots are cached per process.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import warnings
+from collections import Counter
 from dataclasses import replace
 from functools import cache
 from pathlib import Path
@@ -127,11 +129,37 @@ def batch_key(robot: Robot, scenario: Scenario, controller: Controller) -> tuple
     )
 
 
-def _simulate(prepared: list[tuple[Robot, Scenario, tuple[str, ...]] | None]) -> dict[tuple[int, str], Any]:
+FREE_IN_A_BATCH = frozenset({"kd", "lambda", "start", "goal", "offset", "torque-limit", "noise", "controller", "gamma"})
+"""gvc-sim options in which the runs of one batch may differ (the seed too, unless it draws a model error)."""
+
+
+def plant_signature(options: dict[str, Any]) -> str:
+    """The options that decide whether two runs can share a batch (robot, plant conditions, time
+    grid, control rate, recording), as a comparable string: runs of a study whose signature no
+    other run shares are simulated alone (a batch of one costs about twice a single run)."""
+    fixed = {k: v for k, v in options.items() if k not in FREE_IN_A_BATCH}
+    if not options.get("model-error"):
+        fixed.pop("seed", None)
+    return json.dumps(fixed, sort_keys=True, default=str)
+
+
+def batchable(points: list[Point]) -> list[Point]:
+    """The points with ``batch`` set where another point of the list has the same plant signature,
+    sorted by signature so that a chunk holds whole groups. Whether a run is batched depends on
+    the whole study only, never on the chunks, so a row is the same however the study is split."""
+    signatures = [plant_signature(p.options) for p in points]
+    counts = Counter(signatures)
+    order = sorted(range(len(points)), key=lambda i: (signatures[i], points[i].run))
+    return [replace(points[i], batch=counts[signatures[i]] > 1) for i in order]
+
+
+def _simulate(
+    prepared: list[tuple[Robot, Scenario, tuple[str, ...]] | None], batch: list[bool] | None = None
+) -> dict[tuple[int, str], Any]:
     """Every controller run of the prepared points: (point index, controller) -> result, or the
-    SimulationDiverged / ValueError that stopped it. Runs whose controller has a batched form are
-    grouped by :func:`batch_key` and simulated in lock step (a group of one too, so that a row does
-    not depend on how the points were chunked); the others run alone."""
+    SimulationDiverged / ValueError that stopped it. Runs whose controller has a batched form (and
+    whose point is to be batched, ``batch[i]``) are grouped by :func:`batch_key` and simulated in
+    lock step; the others run alone."""
     out: dict[tuple[int, str], Any] = {}
     groups: dict[tuple, list[tuple[int, str, Controller]]] = {}
     for i, prep in enumerate(prepared):
@@ -144,7 +172,7 @@ def _simulate(prepared: list[tuple[Robot, Scenario, tuple[str, ...]] | None]) ->
             except ValueError as exc:
                 out[i, name] = exc
                 continue
-            if can_batch(controller):
+            if can_batch(controller) and (batch is None or batch[i]):
                 groups.setdefault(batch_key(robot, scenario, controller), []).append((i, name, controller))
             else:
                 out[i, name] = _alone(robot, scenario, name)
@@ -188,7 +216,7 @@ def _prepared(options: dict[str, Any]):
 
 
 def run_points(
-    options: list[dict[str, Any]], keep: list[str | Path | None] | None = None
+    options: list[dict[str, Any]], keep: list[str | Path | None] | None = None, batch: list[bool] | None = None
 ) -> list[list[dict[str, Any]]]:
     """The rows of several points (gvc-sim options by CLI name), one list per point, one row per
     controller: status ``ok`` with every metric, ``diverged`` with the time and joint, or
@@ -197,7 +225,7 @@ def run_points(
     per-controller CSVs (or None)."""
     keep = keep or [None] * len(options)
     prepared, refused = zip(*(_prepared(o) for o in options), strict=True) if options else ((), ())
-    outcomes = _simulate(list(prepared))
+    outcomes = _simulate(list(prepared), batch)
     rows = []
     for i, (prep, exc) in enumerate(zip(prepared, refused, strict=True)):
         if prep is None:
@@ -219,9 +247,21 @@ def run_chunk(points: list[Point], keep: str | None = None) -> list[dict[str, An
     :func:`run_point`'s columns; the points' runs that can share a batch advance in lock step."""
     where = [None if keep is None else Path(keep) / f"{p.run:06d}" for p in points]
     rows = []
-    for p, point_rows in zip(points, run_points([p.options for p in points], where), strict=True):
+    rows_of = run_points([p.options for p in points], where, [p.batch for p in points])
+    for p, point_rows in zip(points, rows_of, strict=True):
         rows.extend({"run": p.run, **p.params, "seed": p.seed, **row} for row in point_rows)
     return rows
 
 
-__all__ = ["STATUSES", "batch_key", "parse", "prepare", "robot_of", "run_chunk", "run_point", "run_points"]
+__all__ = [
+    "STATUSES",
+    "batch_key",
+    "batchable",
+    "parse",
+    "plant_signature",
+    "prepare",
+    "robot_of",
+    "run_chunk",
+    "run_point",
+    "run_points",
+]

@@ -70,6 +70,8 @@ class Point:
     options: dict[str, Any]
     params: dict[str, Any]
     seed: int | None = None
+    batch: bool = True
+    """Whether the run's controllers advance in a batch (the study has other runs of its plant)."""
 
 
 @dataclass(frozen=True)

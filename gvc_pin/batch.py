@@ -179,6 +179,7 @@ def simulate_batch(
     num_threads: int = DEFAULT_THREADS,
     mass: str = "crba",
     results: bool = True,
+    diagnostics: bool = True,
 ) -> BatchResult:
     """Integrate B runs in lock step with fixed-step RK4, as :func:`gvc_pin.simulate.simulate`
     integrates one: run i has controller ``controllers[i]`` (all of one class that has a batched
@@ -187,8 +188,9 @@ def simulate_batch(
     control rate must be shared). ``num_threads``: threads of the Pinocchio parallel calls;
     ``mass``: how the laws that factor M get it (``"crba"``, one CRBA per run, or ``"rnea"``, its
     columns from batched RNEA). ``results=False`` skips building the results (``results`` is
-    then empty; for timing the integration). Every option is checked before the integration
-    starts."""
+    then empty; for timing the integration); ``diagnostics=False`` builds them without the
+    controllers' own recorded quantities (as :func:`~gvc_pin.simulate.simulate`). Every option is
+    checked before the integration starts."""
     plant = plant if isinstance(plant, Plant) else Plant(plant)
     model = plant.model
     B = len(controllers)
@@ -240,7 +242,7 @@ def simulate_batch(
     with threadpool_limits(limits=1, user_api="blas"):
         run.integrate()
         wall = time.perf_counter() - start
-        built = tuple(run.result(i, wall / B) for i in range(B)) if results else ()
+        built = tuple(run.result(i, wall / B, diagnostics) for i in range(B)) if results else ()
     return BatchResult(built, tuple(run.failure), wall)
 
 
@@ -421,7 +423,7 @@ class _Batch:
         self._select(keep)
         return keep
 
-    def result(self, i: int, wall_time: float) -> SimulationResult:
+    def result(self, i: int, wall_time: float, diagnostics: bool = True) -> SimulationResult:
         m = int(self.filled[i])
         Q, V, TAU = (np.ascontiguousarray(x[:m, i]) for x in (self.Q, self.V, self.TAU))
         limited = self.limits[i] is not None
@@ -439,6 +441,7 @@ class _Batch:
             self.every,
             wall_time,
             self.failure[i],
+            diagnostics,
         )
 
 

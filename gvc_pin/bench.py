@@ -23,6 +23,7 @@ import pinocchio as pin
 
 from .controllers import PAPER_CONTROLLERS, available_controllers
 from .gvc import ORDERINGS
+from .metrics import metrics
 from .robot import Robot, load_robot
 from .scenario import Scenario, controllers_of, default_scenario, run
 from .simulate import time_grid
@@ -388,7 +389,8 @@ def batch_rows(robot: Robot, scenario: Scenario, sizes: tuple[int, ...] = BATCH_
 
 def bench_batched(robot: Robot, scenario: Scenario, naive_runs: int = 3) -> dict[str, dict[str, float]]:
     """The table of ``gvc-sim --bench-batch``: the gain study (STUDY_RUNS runs of ``scenario``
-    with K_D from 3 to 30 for each of the paper's laws, every SimulationResult built) batched,
+    with K_D from 3 to 30 for each of the paper's laws, every result and its metrics built as
+    gvc-study builds them, without the controllers' own diagnostics) batched,
     against STUDY_RUNS × :func:`naive_run` (timed ``naive_runs`` times, before, between and after
     the batches, and scaled); then the thread count of the Pinocchio parallel calls, on a
     100-run batch of the integration."""
@@ -407,11 +409,13 @@ def bench_batched(robot: Robot, scenario: Scenario, naive_runs: int = 3) -> dict
         start = time.perf_counter()
         out = simulate_batch(
             plant, ctrls, np.tile(q0, (B, 1)), None, scenario.duration, scenario.dt, scenario.sampled,
-            record_every=scenario.recording(),
+            record_every=scenario.recording(), diagnostics=False,
         )  # fmt: skip
+        rows = [metrics(r, scenario.t_f) for r in out.results]  # what gvc-study keeps of each run
         wall = time.perf_counter() - start
+        assert len(rows) == B
         total, integration = total + wall, integration + out.wall_time
-        study[f"{name}: {B} runs batched, with every SimulationResult [s]"] = wall
+        study[f"{name}: {B} runs batched, results and metrics as gvc-study [s]"] = wall
         study[f"{name}: of which the integration [s]"] = out.wall_time
         naive.extend(sum(naive_run(model, scenario).values()) for _ in range(max(1, (naive_runs - 1) // 2)))
     naive_study = statistics.median(naive) * B

@@ -396,6 +396,7 @@ def run(
     controllers: tuple[str, ...] = PAPER_CONTROLLERS,
     progress=None,
     on_divergence: str = "raise",
+    diagnostics: bool = True,
 ) -> dict[str, SimulationResult]:
     """Simulate ``scenario`` on ``robot`` with each controller; results by controller name.
 
@@ -418,6 +419,7 @@ def run(
                 record_every=scenario.recording(),
                 max_steps=scenario.max_steps,
                 on_divergence=on_divergence,
+                diagnostics=diagnostics,
             ),
             robot=robot.name,
         )

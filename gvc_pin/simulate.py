@@ -319,6 +319,7 @@ def simulate(
     record_every: int = 1,
     max_steps: int = MAX_STEPS,
     on_divergence: str = "raise",
+    diagnostics: bool = True,
 ) -> SimulationResult:
     """Integrate θ̈ = ABA(θ, θ̇, τ) from (q0, v0) for ``duration`` seconds with fixed-step RK4.
 
@@ -330,7 +331,8 @@ def simulate(
     ``record_every``-th step is recorded (and the last). BLAS runs on one thread, so the numbers
     do not depend on the machine's thread count. Raises :class:`SimulationDiverged` (with the
     partial result) when the state stops being finite or M stops being positive definite, unless
-    ``on_divergence="return"``.
+    ``on_divergence="return"``. ``diagnostics=False`` skips the controller's own recorded
+    quantities (u, N, ...), which cost more than the run when only its metrics are wanted.
     """
     plant = plant if isinstance(plant, Plant) else Plant(plant)
     model = plant.model
@@ -361,6 +363,7 @@ def simulate(
             raise ValueError(f"torque_limit must be positive, got {limit.tolist()}")
     rows = record_rows(n, record_every)
     run = _Run(plant, controller, t, q, v, rows, limit, conditions, every)
+    run.diagnostics = diagnostics
     start = time.perf_counter()
     with threadpool_limits(limits=1, user_api="blas"):
         try:
@@ -513,6 +516,7 @@ class _Run:
             self.every,
             wall_time,
             failure,
+            self.diagnostics,
         )
 
 
@@ -530,12 +534,14 @@ def recorded_result(
     every: int,
     wall_time: float,
     failure: SimulationDiverged | None,
+    diagnostics: bool = True,
 ) -> SimulationResult:
     """The :class:`SimulationResult` of one run from its recorded rows (``rows``: the indices of
     the recorded steps into the time grid ``t_grid``, of which the first len(Q) were filled; Q, V,
     TAU, TAU_CMD (None without torque limits) and the controller states X, one row per filled
     one) with everything derived from them: θ_d, θ̃, norms,
-    kinetic energy, the controller's recorded quantities and parameters. Shared by
+    kinetic energy, the controller's recorded quantities (unless ``diagnostics`` is false: a
+    study needs only the metrics) and parameters. Shared by
     :func:`simulate` and the batched simulator (:mod:`gvc_pin.batch`)."""
     m = len(Q)
     ctrl, model = controller, plant.model
@@ -547,7 +553,7 @@ def recorded_result(
         e = np.array([pin.difference(model, a, b) for a, b in zip(Q, q_des, strict=True)]).reshape(m, model.nv)
     data = model.createData()
     ke = np.array([pin.computeKineticEnergy(model, data, a, b) for a, b in zip(Q, V, strict=True)])
-    recorded = ctrl.record(RunData(t, Q, V, X, model)) if m else {}
+    recorded = ctrl.record(RunData(t, Q, V, X, model)) if m and diagnostics else {}
     params = {**ctrl.params(), "conditions": list(plant.description)}
     if limit is not None:
         params["torque_limit"] = limit.tolist()

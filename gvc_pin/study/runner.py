@@ -154,12 +154,15 @@ def batchable(points: list[Point]) -> list[Point]:
 
 
 def _simulate(
-    prepared: list[tuple[Robot, Scenario, tuple[str, ...]] | None], batch: list[bool] | None = None
+    prepared: list[tuple[Robot, Scenario, tuple[str, ...]] | None],
+    batch: list[bool] | None = None,
+    diagnostics: bool = True,
 ) -> dict[tuple[int, str], Any]:
     """Every controller run of the prepared points: (point index, controller) -> result, or the
     SimulationDiverged / ValueError that stopped it. Runs whose controller has a batched form (and
     whose point is to be batched, ``batch[i]``) are grouped by :func:`batch_key` and simulated in
-    lock step; the others run alone."""
+    lock step; the others run alone. ``diagnostics``: also the controllers' own recorded
+    quantities (only for per-run CSVs: the table needs the metrics alone)."""
     out: dict[tuple[int, str], Any] = {}
     groups: dict[tuple, list[tuple[int, str, Controller]]] = {}
     for i, prep in enumerate(prepared):
@@ -175,7 +178,7 @@ def _simulate(
             if can_batch(controller) and (batch is None or batch[i]):
                 groups.setdefault(batch_key(robot, scenario, controller), []).append((i, name, controller))
             else:
-                out[i, name] = _alone(robot, scenario, name)
+                out[i, name] = _alone(robot, scenario, name, diagnostics)
     for members in groups.values():
         robot, scenario, _ = prepared[members[0][0]]
         try:
@@ -190,6 +193,7 @@ def _simulate(
                     conditions=[prepared[i][1].conditions(robot.model) for i, _, _ in members],
                     record_every=scenario.recording(),
                     max_steps=scenario.max_steps,
+                    diagnostics=diagnostics,
                 )
         except ValueError as exc:
             for i, name, _ in members:
@@ -200,10 +204,10 @@ def _simulate(
     return out
 
 
-def _alone(robot: Robot, scenario: Scenario, name: str):
+def _alone(robot: Robot, scenario: Scenario, name: str, diagnostics: bool = True):
     try:
         with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is reported by SimulationDiverged
-            return run(robot, scenario, (name,))[name]
+            return run(robot, scenario, (name,), diagnostics=diagnostics)[name]
     except (SimulationDiverged, ValueError) as exc:
         return exc
 
@@ -225,7 +229,7 @@ def run_points(
     per-controller CSVs (or None)."""
     keep = keep or [None] * len(options)
     prepared, refused = zip(*(_prepared(o) for o in options), strict=True) if options else ((), ())
-    outcomes = _simulate(list(prepared), batch)
+    outcomes = _simulate(list(prepared), batch, diagnostics=any(k is not None for k in keep))
     rows = []
     for i, (prep, exc) in enumerate(zip(prepared, refused, strict=True)):
         if prep is None:

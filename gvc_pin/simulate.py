@@ -294,7 +294,8 @@ class _References:
         self.grid = self.mid = None
 
     def at(self, k: int):
-        """(reference at t_k, at t_k + h/2) for step k (rows of the current chunk)."""
+        """(reference at t_k, at t_k + h/2, at t_{k+1}) for step k (rows of the current chunk;
+        None past the end of the grid)."""
         if not self.start <= k < self.start + CHUNK:
             self.start = k
             t = self.t[k : k + CHUNK + 1]
@@ -302,7 +303,9 @@ class _References:
             self.mid = sample(self.trajectory, t[:-1] + 0.5 * (t[1:] - t[:-1]))
         i = k - self.start
         g, m = self.grid, self.mid
-        return (g[0][i], g[1][i], g[2][i]), (m[0][i], m[1][i], m[2][i]) if m[0].shape[0] > i else None
+        mid = (m[0][i], m[1][i], m[2][i]) if i < m[0].shape[0] else None
+        nxt = (g[0][i + 1], g[1][i + 1], g[2][i + 1]) if i + 1 < g[0].shape[0] else None
+        return (g[0][i], g[1][i], g[2][i]), mid, nxt
 
 
 def simulate(
@@ -437,8 +440,7 @@ class _Run:
             for k in range(n - 1):
                 tk, tn = float(t[k]), float(t[k + 1])
                 h = tn - tk
-                r0, rm = refs.at(k)
-                r1 = refs.at(k + 1)[0] if not every else None
+                r0, rm, r1 = refs.at(k)
                 if every:  # zero-order hold: the law at the step start, every ``every`` steps
                     if k % every == 0:
                         qm, vm = (q, v) if noise is None else noise.read(q, v)

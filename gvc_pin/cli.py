@@ -225,7 +225,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument(
         "--gamma",
         type=_nonnegative_numbers,
-        help="adaptation rate γ of the adaptive laws, relative to each body's size (default 0.003)",
+        help="adaptation rate γ of the adaptive laws, relative to each body's size (default 0.001)",
     )
     p.add_argument("--record-every", type=_whole, metavar="K", help="record every K-th RK4 step (default: ~5 ms apart)")
     p.add_argument("--record-dt", type=_positive, metavar="T", help="record a step every T seconds (rounded to steps)")

@@ -39,10 +39,12 @@ from .base import Controller, Recorded, Reference, RunData, Workspace
 from .registry import register_controller
 from .sliding import factor_gain
 
-DEFAULT_GAMMA = 0.003
+DEFAULT_GAMMA = 0.001
 """γ when a run gives none: Γ_k = γ ‖J(π_k)‖_F² (AᵀA)⁻¹, relative to each nominal body's size,
 so one γ suits a 35 kg link and a 0.2 kg wrist alike (chosen on the paper's arm and the UR5 under
-a 5 kg payload: steady ‖θ̃‖ 0.006 and 0.064 rad against the classical law's 0.27 and 0.18)."""
+a 5 kg payload: steady ‖θ̃‖ 0.008 and 0.10 rad against the classical law's 0.27 and 0.18; three
+times larger, adaptive-gvc lost M̂'s positive definiteness in 8 % of the robustness study's
+draws on the paper's arm, whose links 1 and 3 are not physical)."""
 
 
 def parameters(model: pin.Model) -> np.ndarray:

@@ -211,3 +211,38 @@ def test_friction_slows_a_free_joint_as_its_law_says(tmp_path, viscous, coulomb)
     np.testing.assert_allclose(r.v[:, 0], expected, rtol=0, atol=1e-7)
     free = simulate(model, ctrl, pin.neutral(model), np.array([v0]), duration=0.8, dt=0.001)
     np.testing.assert_allclose(free.v[:, 0], v0, rtol=1e-12)
+
+
+def test_another_urdf_as_the_plant(tmp_path, yasukawa):
+    """--plant: the same arm with link 3 at 40 kg is integrated, the controllers keep the 35 kg model;
+    the plant's M is that file's (CRBA of the file's own model), the run records the file's SHA-256,
+    and another arm is refused naming the joints."""
+    import hashlib
+    import json
+
+    from gvc_pin.cli import main
+    from gvc_pin.robot import PAPER_ARM_URDF
+
+    heavy = tmp_path / "heavy.urdf"
+    text = PAPER_ARM_URDF.read_text()
+    assert text.count('<mass value="35"') == 1
+    heavy.write_text(text.replace('<mass value="35"', '<mass value="40"'))
+    sc = _short(plant=str(heavy))
+    plant = sc.make_plant(yasukawa).model
+    q = np.array([0.3, -0.4, 0.5])
+    M_file = pin.crba(pin.buildModelFromUrdf(str(heavy)), pin.buildModelFromUrdf(str(heavy)).createData(), q)
+    np.testing.assert_allclose(pin.crba(plant, plant.createData(), q), M_file, rtol=1e-12)
+    assert plant.inertias[3].mass == 40.0 and yasukawa.model.inertias[3].mass == 35.0
+    nominal, other = run(yasukawa, _short(), NAMES), run(yasukawa, sc, NAMES)
+    for name in NAMES:
+        assert np.abs(other[name].q - nominal[name].q).max() > 1e-4  # a heavier plant moves differently
+    out = tmp_path / "run"
+    assert (
+        main([str(PAPER_ARM_URDF), "--plant", str(heavy), "--duration", "0.2", "--no-plots", "--out", str(out), "-q"])
+        == 0
+    )
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["scenario"]["plant"] == str(heavy)
+    assert doc["plant_sha256"] == hashlib.sha256(heavy.read_bytes()).hexdigest()
+    with pytest.raises(ValueError, match="the plant ur5 has joints shoulder_pan_joint"):
+        _short(plant="ur5").make_plant(yasukawa)

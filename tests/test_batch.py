@@ -13,7 +13,7 @@ from _robot_urdfs import INERTIA, two_link, write
 
 from gvc_pin import load_robot
 from gvc_pin.batch import batched_form, can_batch, simulate_batch
-from gvc_pin.controllers import GVC, controller_class, laws, register_controller
+from gvc_pin.controllers import GVC, controller_class, laws
 from gvc_pin.controllers.batched import (
     BatchedClassical,
     BatchedComputedTorque,
@@ -295,8 +295,7 @@ def test_the_runs_of_one_batch_share_a_control_rate_and_a_law(yasukawa):
 def test_a_subclass_that_changes_the_law_runs_alone():
     """The batched form belongs to the class that declares it, not to its subclasses."""
 
-    @register_controller("test-gvc-variant")
-    class Variant(GVC):
+    class Variant(GVC):  # not registered: the registry stays the built-ins'
         law = source = "a variant"
 
     assert batched_form.__doc__ and controller_class("gvc").batched is BatchedGVC

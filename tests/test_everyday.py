@@ -70,15 +70,26 @@ def test_a_long_run_records_about_every_five_milliseconds(tmp_path, capsys):
     assert len(load_results(tmp_path / "c")["gvc"].t) == 11
 
 
-def test_the_numbers_do_not_depend_on_the_blas_thread_count(tmp_path):
-    code = "import sys; from gvc_pin.cli import main; sys.exit(main())"
-    argv = [YASUKAWA, "--duration", "0.3", "--controller", "gvc,nqv", "--no-plots", "-q"]
-    for threads in ("1", "2"):
-        env = {**os.environ, "OPENBLAS_NUM_THREADS": threads, "OMP_NUM_THREADS": threads}
-        out = tmp_path / threads
-        subprocess.run([sys.executable, "-c", code, *argv, "--out", str(out)], env=env, check=True, timeout=120)
-    for name in ("gvc.csv", "nqv.csv"):
-        assert (tmp_path / "1" / name).read_bytes() == (tmp_path / "2" / name).read_bytes()
+@pytest.mark.parametrize("arm", ["yasukawa", "ur5"])
+def test_the_numbers_do_not_depend_on_the_thread_count(arm):
+    """The batched simulator's Pinocchio calls (rneaInParallel, abaInParallel) on 1 or 2 threads give
+    the same bits: each state is computed by one thread whatever the split."""
+    from gvc_pin.batch import simulate_batch
+    from gvc_pin.plant import nominal
+    from gvc_pin.scenario import controllers_of, default_scenario
+
+    robot = gvc_pin.load_robot(arm)
+    sc = default_scenario(robot).with_(duration=0.2)
+    q0, _ = sc.initial_state(robot.model)
+    for name in ("classical", "gvc"):
+        runs = [controllers_of(robot.model, sc.with_(kd=3.0 + k), (name,))[name] for k in range(8)]
+        out = [
+            simulate_batch(nominal(robot.model), runs, np.tile(q0, (8, 1)), None, sc.duration, sc.dt, num_threads=n)
+            for n in (1, 2)
+        ]
+        for a, b in zip(out[0].results, out[1].results, strict=True):
+            np.testing.assert_array_equal(a.q, b.q)
+            np.testing.assert_array_equal(a.tau, b.tau)
 
 
 def test_show_without_a_display_says_where_the_figures_are(tmp_path, capsys, monkeypatch):

@@ -2,6 +2,8 @@
 the controllers' hot-loop form, at random states and along whole runs; the Lyapunov identities of
 the sliding-mode laws and the closed-form error of computed torque along recorded runs."""
 
+import zlib
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -90,7 +92,7 @@ def test_hot_loop_equals_the_law_as_written(request, arm, name, ordering):
     traj = _trajectory(model)
     c = make_controller(name, model, traj, kd=K_D, lam=Lambda, ordering=ordering)
     ws = c.workspace()
-    for t, q, v in _states(model, np.random.default_rng(hash((arm, name, ordering)) % 2**32)):
+    for t, q, v in _states(model, np.random.default_rng(zlib.crc32(f"{arm} {name} {ordering}".encode()))):
         ref = traj(t)
         expected = dense_law(name, model, ordering, K_D, Lambda, t, q, v, ref)
         scale = 1.0 + np.abs(expected).max()

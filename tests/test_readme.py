@@ -13,6 +13,8 @@ def test_readme_python_example_runs(tmp_path, monkeypatch):
     namespace: dict = {}
     exec(blocks[0].replace("robots/yasukawa.urdf", str(YASUKAWA)), namespace)
     assert not namespace["partial"].success and "diverged" in namespace["partial"].message
-    assert set(namespace["noisy"]) == set(namespace["gp"].available_controllers())
+    builtin = {"classical", "gvc", "nqv", "computed-torque", "pd-gravity", "gvc-pd", "adaptive", "adaptive-gvc"}
+    assert builtin <= set(namespace["noisy"])
+    assert all(r.params["torque_limit"] == [300.0] * 3 for r in namespace["noisy"].values())
     assert (tmp_path / "gvc.csv").is_file()
     assert namespace["res"].yinv_norm.min() > 1

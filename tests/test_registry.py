@@ -25,7 +25,6 @@ YASUKAWA = str(_YASUKAWA)
 BUILT_IN = ("classical", "gvc", "nqv", "computed-torque", "pd-gravity", "gvc-pd", "adaptive", "adaptive-gvc")
 
 
-@register_controller("test-gravity-only")
 class GravityOnly(gvc_pin.Controller):
     """τ = G + 2 K_D s: a controller defined in a test module, known to nothing else."""
 
@@ -37,9 +36,18 @@ class GravityOnly(gvc_pin.Controller):
         return pin.computeGeneralizedGravity(self.model, ws.data, q) + 2.0 * self.K_D * s
 
 
+@pytest.fixture(autouse=True, scope="module")
+def gravity_only():
+    """GravityOnly registered for this module's tests only (other modules see the built-ins alone)."""
+    from gvc_pin.controllers import registry
+
+    register_controller("test-gravity-only")(GravityOnly)
+    yield GravityOnly
+    del registry._registry["test-gravity-only"]
+
+
 def test_built_in_controllers_are_registered_in_order():
     assert available_controllers()[: len(BUILT_IN)] == BUILT_IN
-    assert "test-gravity-only" in available_controllers()
 
 
 def test_list_controllers_prints_name_law_and_source(capsys):
@@ -141,7 +149,9 @@ def test_a_plug_in_registers_through_its_entry_point(tmp_path):
     (dist / "entry_points.txt").write_text("[gvc_pin.controllers]\nplugged = my_law:Plugged\n")
     env = {"PYTHONPATH": f"{tmp_path}:{Path(gvc_pin.__file__).parents[1]}", "PATH": "/usr/bin:/bin"}
     code = "import sys; from gvc_pin.cli import main; sys.exit(main())"
-    listed = subprocess.run([sys.executable, "-c", code, "--list-controllers"], capture_output=True, text=True, env=env)
+    listed = subprocess.run(
+        [sys.executable, "-c", code, "--list-controllers"], capture_output=True, text=True, env=env, timeout=120
+    )
     assert listed.returncode == 0 and re.search(r"^plugged +τ = G \+ K_D s \(plug-in\)$", listed.stdout, re.M)
     argv = [YASUKAWA, "--controller", "plugged", "--duration", "0.1", "--no-plots", "-q", "--out", str(tmp_path / "o")]
     ran = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, env=env, timeout=120)

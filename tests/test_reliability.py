@@ -193,7 +193,7 @@ def test_a_recorded_start_outside_the_limits_is_warned(tmp_path, capsys):
     capsys.readouterr()
     assert main(["--from", str(out / "summary.json"), "--no-plots", "--out", str(tmp_path / "again"), "-q"]) == 0
     warned = [ln for ln in capsys.readouterr().err.splitlines() if "recorded start" in ln]
-    assert len(warned) == 1 and "shoulder_pan_joint" in warned[0] and "7" in warned[0]
+    assert len(warned) == 1 and "shoulder_pan_joint" in warned[0] and "'shoulder_pan_joint' = 7 rad" in warned[0]
     doc["scenario"]["start"][0] = 1e6  # absurd: refused
     (out / "summary.json").write_text(json.dumps(doc))
     assert main(["--from", str(out / "summary.json"), "--no-plots", "--out", str(tmp_path / "third"), "-q"]) == 2

@@ -21,7 +21,6 @@ from gvc_pin.study.spec import StudyError, read, to_argv
 
 from conftest import ROOT, YASUKAWA
 
-ANNOUNCED = {"model-error", "payload", "seed", "torque-limit", "noise", "control-rate", "friction", "plant"}
 """gvc-sim options announced by the lead but not merged yet (the example studies use them)."""
 
 
@@ -229,7 +228,7 @@ def test_the_table(local_table):
     assert len(df) == 16 and df["run"].tolist() == [r for r in range(8) for _ in range(2)]
     assert df["controller"].tolist() == ["classical", "gvc"] * 8
     diverged = df[(df["dt"] == 0.1) & (df["kd"] == 200)]
-    assert (diverged["status"] == "diverged").all() and diverged["e_final"].isna().all()
+    assert len(diverged) == 4 and (diverged["status"] == "diverged").all() and diverged["e_final"].isna().all()
     ok = df["status"] == "ok"
     assert df.loc[ok, "e_final"].notna().all() and df.loc[~ok, "e_final"].isna().all() and ok.sum() >= 8
     assert (df.loc[~ok, "message"].str.contains("diverged at t = ")).all()
@@ -275,6 +274,15 @@ def test_a_changed_study_is_refused_unless_restart(tmp_path, capsys):
     assert load(out)["kd"].tolist() == [3] * 4 + [9] * 4
 
 
+def _readable_json(path) -> bool:
+    """The file exists and holds whole JSON (not half written)."""
+    try:
+        json.loads(path.read_text())
+    except (OSError, ValueError):
+        return False
+    return True
+
+
 def _wait_for(predicate, timeout, what):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -304,7 +312,7 @@ def test_dask_cluster_gives_the_same_table(local_table, tmp_path):
                 stderr=subprocess.DEVNULL,
             )
         )
-        _wait_for(info.is_file, 60, "the Dask scheduler")
+        _wait_for(lambda: _readable_json(info), 60, "the Dask scheduler")
         for _ in range(2):
             procs.append(
                 subprocess.Popen(
@@ -367,13 +375,7 @@ def test_distributions_of_random_draws(local_table):
 
 @pytest.mark.parametrize("name", ["gains", "robustness", "arms"])
 def test_example_studies_parse(name):
-    try:
-        study = read(ROOT / "examples" / "studies" / f"{name}.toml")
-    except StudyError as exc:
-        unknown = str(exc).split("unknown option '")[-1].split("'")[0]
-        if unknown in ANNOUNCED:
-            pytest.skip(f"gvc-sim has no --{unknown} yet")
-        raise
+    study = read(ROOT / "examples" / "studies" / f"{name}.toml")
     assert len(study.points) > 1 and study.axes
 
 

@@ -246,3 +246,57 @@ def test_another_urdf_as_the_plant(tmp_path, yasukawa):
     assert doc["plant_sha256"] == hashlib.sha256(heavy.read_bytes()).hexdigest()
     with pytest.raises(ValueError, match="the plant ur5 has joints shoulder_pan_joint"):
         _short(plant="ur5").make_plant(yasukawa)
+
+
+class Reader(Controller):
+    """Applies gravity compensation and keeps what it was given to read (the sensors' output)."""
+
+    name = "reader"
+
+    def __init__(self, model, trajectory):
+        super().__init__(model, trajectory)
+        self.read: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def torque(self, ws, t, q, v, ref):
+        self.read.append((q.copy(), v.copy()))
+        return pin.computeGeneralizedGravity(self.model, ws.data, q).copy()
+
+
+def test_noise_is_on_what_the_controller_reads_and_the_plant_stays_exact(yasukawa):
+    """One draw of numpy's default_rng(seed).standard_normal(2 nv) per control update, written out
+    here: θ and θ̇ as read = the true recorded state + (σ_q, σ_v) times the draw; the noiseless run of
+    the same controller differs, and the plant state recorded is the integrated one."""
+    model, sc = yasukawa.model, paper_scenario()
+    q0, v0 = sc.initial_state(model)
+    sigma_q, sigma_v, seed, every = 1e-3, 1e-2, 11, 2
+    ctrl = Reader(model, sc.trajectory())
+    r = simulate(model, ctrl, q0, v0, duration=0.1, dt=0.005,
+                 conditions=Conditions(noise_q=sigma_q, noise_v=sigma_v, seed=seed, control_every=every))  # fmt: skip
+    rng = np.random.default_rng(seed)
+    updates = list(range(0, len(r.t), every))
+    assert len(ctrl.read) == len(updates)
+    for (q_read, v_read), k in zip(ctrl.read, updates, strict=True):
+        z = rng.standard_normal(2 * model.nv)
+        np.testing.assert_allclose(q_read, r.q[k] + sigma_q * z[: model.nv], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(v_read, r.v[k] + sigma_v * z[model.nv :], rtol=0, atol=1e-15)
+    clean = simulate(model, Reader(model, sc.trajectory()), q0, v0, duration=0.1, dt=0.005,
+                     conditions=Conditions(control_every=every))  # fmt: skip
+    assert np.abs(clean.tau - r.tau).max() > 0  # the noise reached the torque
+    np.testing.assert_array_equal(clean.q[0], r.q[0])  # the plant starts where it starts: no noise on it
+
+
+def test_a_model_error_changes_the_plant_only(yasukawa):
+    """model_error: the plant is the nominal one perturbed by that seed's draw; the controllers keep the
+    nominal model; the same seed gives the same plant, another seed another."""
+    sc = _short(model_error=20.0, seed=3)
+    plant = sc.make_plant(yasukawa).model
+    again = sc.make_plant(yasukawa).model
+    other = sc.with_(seed=4).make_plant(yasukawa).model
+    nominal = yasukawa.model
+    for j in range(1, nominal.njoints):
+        assert plant.inertias[j].mass == again.inertias[j].mass != other.inertias[j].mass
+        assert abs(plant.inertias[j].mass / nominal.inertias[j].mass - 1) <= 0.2
+    res = run(yasukawa, sc, ("classical",))["classical"]
+    ref = run(yasukawa, _short(), ("classical",))["classical"]
+    assert np.abs(res.q - ref.q).max() > 1e-4
+    assert [m.mass for m in nominal.inertias] == [m.mass for m in load_robot(str(yasukawa.source)).model.inertias]

@@ -309,15 +309,19 @@ def configure(
         payload_frame=None if payload is None else payload[1],
         model_error=args.model_error,
         seed=args.seed,
-        plant=args.plant,
+        plant=None if args.plant is None else _plant_path(args.plant),
         friction=args.friction,
         torque_limit=None if args.torque_limit is None else _gain_or_word(args.torque_limit, "torque-limit", n),
         noise=args.noise,
         control_rate=args.control_rate,
         max_steps=args.max_steps,
     )
-    if args.dt is None and (base is None or args.kd is not None or args.controller is not None):
+    if args.dt is None and base is None:
         scenario = scenario.with_(dt=stable_step(robot, scenario, controllers))
+    elif args.dt is None and (args.kd is not None or args.lam is not None or args.controller is not None):
+        # a recorded run with new gains or controllers: its step, shortened if they need it, never lengthened
+        stable = stable_step(robot, scenario.with_(dt=Scenario.dt), controllers)
+        scenario = scenario.with_(dt=min(scenario.dt, stable))
     elif args.dt is not None:
         stable = stable_step(robot, scenario.with_(dt=Scenario.dt), controllers)
         if args.dt > stable * (1 + 1e-9):
@@ -334,6 +338,13 @@ def configure(
     if record_every is not None:
         scenario = scenario.with_(record_every=record_every)
     return scenario
+
+
+def _plant_path(text: str) -> str:
+    """The ``--plant`` file as an absolute path (so that ``--from`` finds it from anywhere), or a
+    stock robot name as given."""
+    path = Path(text)
+    return str(path.resolve()) if path.exists() else text
 
 
 def _gain_or_word(values, name: str, n: int):
@@ -816,7 +827,7 @@ def _main(argv: list[str]) -> int:
             f"gvc-sim: error: cannot write to {args.out} ({exc.strerror or exc}); choose another --out", file=sys.stderr
         )
         return 2
-    except (RuntimeError, MemoryError, TypeError, AttributeError) as exc:  # e.g. a figure that cannot be drawn
+    except (RuntimeError, MemoryError) as exc:  # e.g. a figure that cannot be drawn
         if bar is not None:
             bar.close()
         what = _first_line(exc)

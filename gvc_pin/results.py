@@ -128,9 +128,10 @@ def write_results(
     return [*written, path]
 
 
-OUTPUT_PATTERNS = ("*.csv", "figure[234].*", "comparison.*", "animation.html", SUMMARY)
-"""Files of a results directory written by an earlier gvc-sim run (whose summary.json did not
-list its files)."""
+FIGURE_NAMES = tuple(
+    f"{name}.{fmt}" for name in ("figure2", "figure3", "figure4", "comparison") for fmt in ("png", "pdf", "svg")
+)
+"""The figures an earlier gvc-sim run may have left (with ``animation.html`` and its CSVs)."""
 
 
 @contextlib.contextmanager
@@ -162,14 +163,22 @@ def staged(out_dir: str | Path) -> Iterator[Path]:
 
 
 def _earlier_files(out: Path) -> set[str]:
-    """The files of the run already in ``out``."""
+    """The files of the gvc-sim run already in ``out``: those its summary.json lists, or, for a
+    summary of an older gvc-sim that listed none, its controllers' CSVs, the figures and the 3-D
+    page by their exact names. Without a gvc-sim summary.json nothing in ``out`` is gvc-sim's:
+    no file of the user's is ever removed."""
     try:
-        listed = json.loads((out / SUMMARY).read_text(encoding="utf-8")).get("files")
-        if isinstance(listed, list) and all(isinstance(x, str) and "/" not in x for x in listed):
-            return {*listed, SUMMARY}
-    except (OSError, ValueError, AttributeError, RecursionError):
-        pass
-    return {p.name for pattern in OUTPUT_PATTERNS for p in out.glob(pattern) if p.is_file()}
+        doc = json.loads((out / SUMMARY).read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError):
+        return set()
+    if not isinstance(doc, dict) or not isinstance(doc.get("scenario"), dict):
+        return set()
+    listed = doc.get("files")
+    if isinstance(listed, list) and all(isinstance(x, str) and "/" not in x and x for x in listed):
+        return {*listed, SUMMARY}
+    controllers = doc.get("controllers") if isinstance(doc.get("controllers"), list) else []
+    names = {f"{c}.csv" for c in controllers if isinstance(c, str) and "/" not in c}
+    return {n for n in (*names, *FIGURE_NAMES, "animation.html", SUMMARY) if (out / n).is_file()}
 
 
 @dataclass(frozen=True)
@@ -199,6 +208,9 @@ class RunRecord:
         digest = sha256(robot_file) if check_robot else None
         if self.robot_sha256 and digest and digest != self.robot_sha256:
             out.append(f"{robot_file} has changed since the run (its SHA-256 differs); results may differ")
+        plant, plant_sha = self.scenario.plant, self.doc.get("plant_sha256")
+        if plant and isinstance(plant_sha, str) and sha256(plant) not in (None, plant_sha):
+            out.append(f"the plant {plant} has changed since the run (its SHA-256 differs); results may differ")
         now = versions()
         changed = [f"{k} {v} (now {now[k]})" for k, v in self.versions.items() if k in now and now[k] != v]
         if changed:

@@ -165,7 +165,10 @@ class Scenario:
         """(q0, v0): at rest at ``start`` displaced by ``offset`` (pin.integrate), clipped to the
         joint limits."""
         q_start = np.array(self.start, dtype=float)
-        offset = np.broadcast_to(np.asarray(self.offset, dtype=float), (model.nv,))
+        offset = np.asarray(self.offset, dtype=float).ravel()
+        if offset.size not in (1, model.nv):
+            raise ValueError(f"offset has {offset.size} values for {model.nv} joints; give one value or {model.nv}")
+        offset = np.broadcast_to(offset, (model.nv,))
         return clip_to_limits(model, pin.integrate(model, q_start, offset)), np.zeros(model.nv)
 
     # --- conditions ---------------------------------------------------------------------

@@ -75,7 +75,7 @@ class Conditions:
 NOMINAL = Conditions()
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SimulationResult:
     """One closed-loop run, every array with one row per recorded step from t = 0.
 

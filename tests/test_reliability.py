@@ -198,3 +198,52 @@ def test_a_recorded_start_outside_the_limits_is_warned(tmp_path, capsys):
     (out / "summary.json").write_text(json.dumps(doc))
     assert main(["--from", str(out / "summary.json"), "--no-plots", "--out", str(tmp_path / "third"), "-q"]) == 2
     assert "recorded start" in error_line(capsys)
+
+
+def test_the_users_own_files_in_out_are_never_removed(tmp_path):
+    """Only what an earlier gvc-sim run wrote (its summary.json says which) makes way for a new run."""
+    out = tmp_path / "mine"
+    out.mkdir()
+    for name in ("my_data.csv", "comparison.txt", "figure2.png"):
+        (out / name).write_text("the user's")
+    assert main([YASUKAWA, *SHORT, "--controller", "gvc", "--no-plots", "--out", str(out), "-q"]) == 0
+    assert {"my_data.csv", "comparison.txt", "figure2.png", "gvc.csv", "summary.json"} == set(snapshot(out))
+    assert (out / "figure2.png").read_text() == "the user's"
+    assert main([YASUKAWA, *SHORT, "--controller", "classical", "--no-plots", "--out", str(out), "-q"]) == 0
+    assert {"my_data.csv", "comparison.txt", "figure2.png", "classical.csv", "summary.json"} == set(snapshot(out))
+
+
+def test_from_keeps_the_recorded_step_and_finds_a_relative_plant(tmp_path, monkeypatch, capsys):
+    """A repeat with fewer controllers does not lengthen the recorded (stability-shortened) step; a
+    --plant given relative to where the run was made is found from anywhere; a bad offset in a
+    summary is one line naming the field."""
+    import shutil
+
+    from gvc_pin.robot import PAPER_ARM_URDF
+
+    work = tmp_path / "work"
+    work.mkdir()
+    shutil.copy(PAPER_ARM_URDF, work / "plant.urdf")
+    monkeypatch.chdir(work)
+    argv = ["panda", "--controller", "classical,computed-torque", "--duration", "0.05", "--no-plots", "-q"]
+    assert main([*argv, "--out", str(tmp_path / "a")]) == 0
+    dt = json.loads((tmp_path / "a" / "summary.json").read_text())["scenario"]["dt"]
+    assert dt < 0.005
+    summary = str(tmp_path / "a" / "summary.json")
+    assert (
+        main(["--from", summary, "--controller", "computed-torque", "--no-plots", "--out", str(tmp_path / "b"), "-q"])
+        == 0
+    )
+    assert (tmp_path / "b" / "computed-torque.csv").read_bytes() == (
+        tmp_path / "a" / "computed-torque.csv"
+    ).read_bytes()
+    assert main([YASUKAWA, "--plant", "plant.urdf", *SHORT, "--no-plots", "--out", str(tmp_path / "c"), "-q"]) == 0
+    monkeypatch.chdir(tmp_path)
+    assert main(["--from", str(tmp_path / "c" / "summary.json"), "--out", str(tmp_path / "d"), "-q"]) == 0
+    assert (tmp_path / "d" / "gvc.csv").read_bytes() == (tmp_path / "c" / "gvc.csv").read_bytes()
+    doc = json.loads((tmp_path / "c" / "summary.json").read_text())
+    doc["scenario"]["offset"] = [0.1, 0.2]
+    (tmp_path / "c" / "summary.json").write_text(json.dumps(doc))
+    capsys.readouterr()
+    assert main(["--from", str(tmp_path / "c" / "summary.json"), "--out", str(tmp_path / "e"), "-q"]) == 2
+    assert "offset has 2 values for 3 joints" in error_line(capsys)

@@ -453,3 +453,14 @@ def test_runs_batch_only_with_other_runs_of_their_plant():
     assert {p.run: p.batch for p in out} == {0: True, 1: False, 2: True, 3: False, 4: False}
     runs = [p.run for p in out]
     assert abs(runs.index(0) - runs.index(2)) == 1  # one group, side by side for the chunks
+
+
+@pytest.mark.parametrize("content", ["{bad", "[1]", '{"study": 3}'])
+def test_a_damaged_study_record_is_one_line(tmp_path, capsys, content):
+    path = _study(tmp_path, GRID)
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "study.json").write_text(content)
+    assert gvc_study([str(path), "--out", str(out), "--workers", "1"]) == 2
+    err = [ln for ln in capsys.readouterr().err.strip().splitlines() if ": warning: " not in ln]
+    assert len(err) == 1 and "study.json" in err[0] and "--restart" in err[0]

@@ -81,7 +81,7 @@ def _size(pi_k: np.ndarray) -> float:
 
 
 class AdaptiveBase(Controller):
-    """Common part: the regressor feedforward Y â and the update â̇ = Γ Yᵀ s (Γ = γ (AᵀA)⁻¹ per link)."""
+    """Common part: the regressor feedforward Y â and the update â̇ = Γ Yᵀ s (Γ_k = γ σ_k (AᵀA)⁻¹ per link)."""
 
     options = ("kd", "lam", "ordering", "gamma")
 

@@ -63,7 +63,12 @@ def open_dir(out: Path, study: Study, restart: bool = False) -> None:
         for name in (STUDY, f"{TABLE}.parquet", f"{TABLE}.csv"):
             (out / name).unlink(missing_ok=True)
     if record.is_file():
-        old = json.loads(record.read_text(encoding="utf-8"))
+        try:
+            old = json.loads(record.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
+            raise StudyError(f"{record}: unreadable ({exc}); rerun with --restart to start over") from None
+        if not isinstance(old, dict) or not isinstance(old.get("study", {}), dict):
+            raise StudyError(f"{record}: not a gvc-study record; rerun with --restart to start over")
         changes = difference(old.get("study", {}), study.table)
         if changes:
             more = f" (and {len(changes) - 1} more)" if len(changes) > 1 else ""

@@ -1,7 +1,10 @@
 """Scalar measures of one closed-loop run, each defined once, on the recorded arrays.
 
-Every integral is the trapezoid rule on the recorded times ``t`` (one row per RK4 step from
-t = 0, as :class:`gvc_pin.simulate.SimulationResult` holds them). ``e_norm`` is ‖θ̃‖ with
+Every integral is the trapezoid rule on the recorded times ``t`` (one row per recorded step from
+t = 0, as :class:`gvc_pin.simulate.SimulationResult` holds them: every RK4 step of the paper's
+5 ms, every round(5 ms / dt)-th of a smaller step unless ``--record-every`` says otherwise; the
+peak torque, the effort and the time saturated are those of the recorded rows, the torque each
+recorded step starts with). ``e_norm`` is ‖θ̃‖ with
 θ̃ = θ_d ⊖ θ, ``tau`` the applied torque and ``tau_cmd`` the commanded one (equal to ``tau``
 without torque limits). :func:`metrics` gathers them under the names of :data:`METRICS`, the
 names used by summary files and by the table of a study (``gvc-study``); the per-joint

@@ -122,7 +122,6 @@ def write_results(
     if command is not None:
         doc["command"] = command
     doc["results"] = dict(summary or {})
-    doc["robot_name"] = robot.name
     path = out / SUMMARY
     path.write_text(json.dumps(doc, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
     return [*written, path]

@@ -396,7 +396,6 @@ class _Run:
         self.TAU_CMD = np.empty((m, nv)) if limit is not None else self.TAU
         self.X = np.empty((m, self.x.size))
         self.filled = 0  # recorded rows so far
-        self.k = 0
 
     def _record(self, k: int, tau_cmd: np.ndarray, tau: np.ndarray) -> None:
         i = self.filled
@@ -434,7 +433,8 @@ class _Run:
         noise = _Noise(self.conditions, model) if self.conditions.noisy else None
         t, every, n = self.t, self.every, len(self.t)
         q, v, x = self.q, self.v, self.x
-        tau = xd = np.zeros(model.nv)
+        tau = np.zeros(model.nv)
+        xd = x[:0]
         tk = 0.0
         try:
             for k in range(n - 1):
@@ -484,7 +484,7 @@ class _Run:
                     x = ctrl.project(x + (h / 6.0) * (x1 + 2.0 * (x2 + x3) + x4))
                 q = integrate(model, q, (h / 6.0) * (v + 2.0 * (v2 + v3) + v4))
                 v = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
-                self.q, self.v, self.x, self.k = q, v, x, k + 1
+                self.q, self.v, self.x = q, v, x
                 if not np.isfinite(v @ v):
                     bad = int(np.argmax(np.where(np.isfinite(v), np.abs(v), np.inf)))
                     raise SimulationDiverged(tn, joint_of_velocity(model, bad), "the state is no longer finite")

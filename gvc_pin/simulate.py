@@ -147,6 +147,8 @@ class SimulationResult:
         norms and energy, then each recorded per-step scalar or vector (matrices are left out)."""
         cols: dict[str, np.ndarray] = {"t": self.t}
         blocks = ["q", "v", "q_des", "v_des", "tau"] + (["tau_cmd"] if self.limited else [])
+        if self.q.shape[1] != self.e.shape[1]:  # θ̃ = θ_d ⊖ θ is not θ_d − θ on non-Euclidean joints: write it
+            blocks.append("e")
         for name in blocks:
             arr = getattr(self, name)
             cols.update({f"{name}_{k + 1}": arr[:, k] for k in range(arr.shape[1])})
@@ -198,7 +200,8 @@ def read_csv(path: str | Path, model: pin.Model | None = None) -> SimulationResu
     """Read a CSV written by :meth:`SimulationResult.to_csv` back into a result (controller,
     label, recorded quantities and their units from the file itself).
 
-    θ̃ is rebuilt as θ_d − θ, or with ``pin.difference`` when ``model`` is given. Raises
+    θ̃ is read from the file when it holds it (non-Euclidean joints: ``e_k``), else rebuilt as
+    θ_d − θ, or with ``pin.difference`` when ``model`` is given. Raises
     ``ValueError`` naming the file when it is not such a CSV.
     """
     path = Path(path)
@@ -221,12 +224,13 @@ def read_csv(path: str | Path, model: pin.Model | None = None) -> SimulationResu
         return np.column_stack([col[h] for h in names]) if names else None
 
     try:
-        q, q_des = block("q"), block("q_des")
-        e = (
-            q_des - q
-            if model is None
-            else np.array([pin.difference(model, a, b) for a, b in zip(q, q_des, strict=True)])
-        )
+        q, q_des, e = block("q"), block("q_des"), block("e")
+        if e is None:  # Euclidean joints: θ̃ = θ_d − θ exactly
+            e = (
+                q_des - q
+                if model is None
+                else np.array([pin.difference(model, a, b) for a, b in zip(q, q_des, strict=True)])
+            )
         recorded = {}
         for name, info in (meta.get("recorded") or {}).items():
             values = col.get(name)

@@ -134,3 +134,18 @@ def test_a_run_estimated_to_take_minutes_says_so_first(tmp_path, capsys, monkeyp
     header, rest = out.split("this run will take about 10 min", 1)
     assert "60000 steps of 2e-05 s" in header and "‖θ̃‖" in rest  # said before the run's table
     assert seen == [1]
+
+
+def test_a_continuous_joint_run_reads_back_its_own_errors(tmp_path):
+    """θ̃ = θ_d ⊖ θ on a continuous joint is an angle (nv values), not a difference of (cos, sin):
+    the file holds it, and load_results gives it back without the model."""
+    out = tmp_path / "o"
+    assert main(["double_pendulum_continuous", "--duration", "0.05", "--no-plots", "--out", str(out), "-q"]) == 0
+    robot = gvc_pin.load_robot("double_pendulum_continuous")
+    import pinocchio as pin
+
+    for r in load_results(out).values():
+        assert r.e.shape == (len(r.t), robot.nv) and robot.nq > robot.nv
+        expected = np.array([pin.difference(robot.model, q, qd) for q, qd in zip(r.q, r.q_des, strict=True)])
+        np.testing.assert_allclose(r.e, expected, atol=1e-12)
+        np.testing.assert_allclose(r.e_norm, np.linalg.norm(expected, axis=1), atol=1e-12)

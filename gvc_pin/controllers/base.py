@@ -141,13 +141,11 @@ class Controller:
 
     def sliding(self, q: np.ndarray, v: np.ndarray, ref: Reference) -> tuple[np.ndarray, np.ndarray]:
         """(s, θ̈_r) = (θ̃̇ + Λ θ̃, θ̈_d + Λ θ̃̇), Section 3."""
-        q_d, v_d, a_d = ref
-        e = q_d - q if self.euclidean else pin.difference(self.model, q, q_d)
-        ev = v_d - v
+        e, ev = self.errors(q, v, ref)
         s = self.Lambda * e
         s += ev
         a_r = self.Lambda * ev
-        a_r += a_d
+        a_r += ref[2]
         return s, a_r
 
     def torque(self, ws: Workspace, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:

@@ -81,7 +81,8 @@ def test_sensor_noise_reaches_the_law_and_never_the_plant(yasukawa, batched):
 
     Mutation caught: the noise added to the plant's state instead of the state read, in
     simulate.py (``q, v = noise.read(q, v)`` before the law, so the plant integrates from the
-    noisy state) and in batch.py (``q, v = self._read(q, v)``)."""
+    noisy state) and in batch.py (``q, v = self._read(q, v)``); and the noise dropped (the law
+    reading the true state)."""
     model, sc = yasukawa.model, paper_scenario()
     q0, v0 = sc.initial_state(model)
     ctrl = make_controller("gvc", model, sc.make_trajectory())
@@ -356,8 +357,8 @@ def test_run_points_never_batch_points_of_different_seeds_into_one_plant():
     together, every row equals the point run alone (``batch=[False]``: the single loop), and the
     points of other seeds and equal gains differ.
 
-    Mutation caught: ``runner.plant_key`` keyed without the seed (all perturbed points on the
-    first one's plant), or with the seed where there is no model error, ignored either way."""
+    Mutation caught: ``runner.plant_key`` keyed without the seed (all perturbed points of the
+    batch on the first one's plant)."""
     base = {"robot": str(YASUKAWA), "duration": 0.3, "controller": "classical,gvc"}
     points = [
         {**base, "model-error": 20, "seed": 1, "kd": 9},
@@ -380,8 +381,8 @@ def test_run_points_never_batch_points_of_different_seeds_into_one_plant():
 def test_mass_and_centre_of_mass_draws_of_a_model_error_are_independent(yasukawa):
     """Over 400 seeds of ``perturbed`` at ±20 %, each body's mass factor 1 + δ_m and each non-zero
     centre-of-mass coordinate's factor 1 + δ_c are uniform on [0.8, 1.2] and uncorrelated: |r| < 0.25
-    (five standard errors of r for 400 independent draws; a shared draw gives r = 1, a reused one
-    at another body or coordinate also shows). The same seed gives the same plant.
+    (five standard errors of r for 400 independent draws; a shared draw gives r = 1). The same
+    seed gives the same plant.
 
     Mutation caught: the centre of mass scaled by the mass's draw (``inertia.lever * (1 + d[0])``
     in ``plant.perturbed``)."""

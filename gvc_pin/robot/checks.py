@@ -1,91 +1,30 @@
-"""Robot loading: a URDF file or a stock robot into a Pinocchio model (the constant description).
+"""Checks of a robot before and after Pinocchio reads it.
 
-The first link of the data flow robot -> dynamics -> factorization -> controller -> simulator.
-
-* :func:`load_robot` takes a URDF path or the name of a fixed-base robot of example-robot-data
-  (``"ur5"``, ``"panda"``, ...), optionally freezes some joints (``lock``), checks the model
-  and returns a :class:`Robot`.
-* :func:`validate_urdf` checks a URDF file before Pinocchio sees it (on the XML with lxml: every
-  number, the tree, xacro left unexpanded, limits; then yourdfpy for required elements) and
-  raises :class:`RobotError` with a one-line message naming the file, the element and the fix;
-  physically doubtful but simulable data give warnings. :func:`check_input_file` refuses a
-  directory, a device, a FIFO or a huge file before reading it.
-* :func:`check_mass_matrix` checks that M is regular, each LDLᵀ pivot on its own joint's scale.
-* :func:`is_paper_arm` recognizes the paper's arm by its content (masses, inertias, placements).
+* :func:`validate_urdf` checks a URDF file on its XML (lxml: every number, the tree, xacro left
+  unexpanded, limits; then yourdfpy for required elements);
+* :func:`check_input_file` refuses a directory, a device, a FIFO or a huge file before reading it;
+* :func:`check_mass_matrix` checks that M is regular, each LDLᵀ pivot on its own joint's scale;
 * :func:`check_configuration` checks joint coordinates (``--start``, ``--goal``) against the limits.
-* :func:`list_stock_robots` lists the fixed-base robots of example-robot-data, from their URDF
-  files only (no meshes are loaded), so it is quick.
 """
 
 from __future__ import annotations
 
-import contextlib
-import difflib
+import io
 import math
-import os
 import re
 import stat
-import sys
-import tempfile
-import warnings as _warnings
-from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-GRAVITY = np.array([0.0, 0.0, -9.81])
-"""Gravity of the paper's reading: 9.81 m/s^2 along -z of the base."""
+from .capture import _first_line
+from .errors import RobotError
 
 MOVABLE_JOINT_TYPES = ("revolute", "continuous", "prismatic")
 _SINGULAR_PIVOT = 1e-10  # relative size of an LDLᵀ pivot of M below which M counts as singular
 
-
-class RobotError(ValueError):
-    """A robot description that cannot be simulated; the message names the problem and the fix.
-
-    Always one line: line breaks (a link named across two lines, say) become spaces."""
-
-    def __init__(self, message: object = "") -> None:
-        super().__init__(" ".join(str(message).splitlines()))
-
-
-@dataclass(frozen=True)
-class Robot:
-    """A fixed-base arm: Pinocchio model, its geometry, and where it came from.
-
-    ``source`` is what :func:`load_robot` was given (a URDF path or a stock robot name), so
-    ``load_robot(robot.source, robot.locked)`` loads the same robot again; ``q_reference`` is the
-    configuration the default scenario starts from (the SRDF's reference posture when the robot
-    has one, else the neutral configuration); ``locked`` the joints frozen by ``lock``;
-    ``warnings`` the one-line remarks of the validation (physically doubtful but simulable data).
-    """
-
-    name: str
-    source: str
-    model: pin.Model
-    visual_model: pin.GeometryModel
-    collision_model: pin.GeometryModel
-    q_reference: np.ndarray
-    warnings: tuple[str, ...] = ()
-    locked: tuple[str, ...] = ()
-
-    @property
-    def nq(self) -> int:
-        return self.model.nq
-
-    @property
-    def nv(self) -> int:
-        return self.model.nv
-
-    @property
-    def joint_names(self) -> list[str]:
-        """Names of the movable joints (universe excluded), in model order."""
-        return list(self.model.names)[1:]
-
-
-# --- validation of a URDF file ------------------------------------------------------------------
 
 MAX_FILE_BYTES = 50 * 1024 * 1024
 """The largest robot, SRDF, summary or scenario file read (50 MB; a URDF with meshes apart is far smaller)."""
@@ -577,16 +516,16 @@ def _check_inertial(path: Path, link) -> list[str]:
 _OPTIONAL_LIMIT = re.compile(r"<limit> .*attribute '(lower|upper)'")  # optional in URDF (default 0); yourdfpy asks
 
 
-def _without_comments(root):
-    """A copy of the XML tree without comments and processing instructions (yourdfpy fails on a
-    comment where it expects an element)."""
+def _without_comments(root) -> bytes:
+    """The XML of the tree without comments and processing instructions (yourdfpy fails on one
+    where it expects an element, e.g. the first child of a <geometry>)."""
     import copy
 
     from lxml import etree
 
     root = copy.deepcopy(root)
     etree.strip_elements(root, etree.Comment, etree.ProcessingInstruction, with_tail=False)
-    return root
+    return etree.tostring(root)
 
 
 def validate_urdf(path: str | Path) -> list[str]:
@@ -628,11 +567,7 @@ def validate_urdf(path: str | Path) -> list[str]:
     _check_tree(path, root)
     warnings = _check_joints(path, root)
     try:
-        urdf = yourdfpy.URDF(
-            robot=yourdfpy.URDF._parse_robot(xml_element=_without_comments(root)),
-            build_scene_graph=False,
-            load_meshes=False,
-        )
+        urdf = yourdfpy.URDF.load(io.BytesIO(_without_comments(root)), build_scene_graph=False, load_meshes=False)
     except KeyError as exc:
         raise _fail(path, f"not a valid URDF: an element misses its {exc} attribute; add it") from None
     except (ValueError, TypeError, AttributeError, IndexError, RecursionError, MemoryError) as exc:
@@ -662,288 +597,6 @@ def validate_urdf(path: str | Path) -> list[str]:
                 "joint (lock it with --lock to freeze it)"
             )
     return warnings
-
-
-# --- stock robots (example-robot-data) ----------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class StockRobot:
-    """A fixed-base robot known by name (of example-robot-data, or shipped with gvc-pin): its
-    name, URDF file and number of joints."""
-
-    name: str
-    urdf: str
-    nv: int
-
-
-def _stock_loaders() -> dict:
-    from example_robot_data.robots_loader import ROBOTS
-
-    return ROBOTS
-
-
-def _stock_urdf(loader) -> str | None:
-    from example_robot_data.utils import getModelPath
-
-    if not loader.urdf_filename:
-        return None
-    sub = str(Path(loader.path) / loader.urdf_subpath / loader.urdf_filename)
-    try:
-        return str((Path(getModelPath(sub)) / sub).resolve())
-    except OSError:
-        return None
-
-
-def list_stock_robots() -> list[StockRobot]:
-    """The fixed-base robots of example-robot-data that load, in registry order.
-
-    A robot is fixed-base when its loader adds no free-flyer root joint; it loads when its URDF
-    passes :func:`validate_urdf` and its mass matrix is regular. Only the kinematic model is
-    built (no meshes), so the whole list takes a fraction of a second.
-    """
-    out = []
-    for name, loader in _stock_loaders().items():
-        if loader.free_flyer:
-            continue
-        urdf = _stock_urdf(loader)
-        if urdf is None:
-            continue
-        try:
-            validate_urdf(urdf)
-            with _captured_output():
-                model = pin.buildModelFromUrdf(urdf)
-            check_mass_matrix(model, pin.neutral(model), urdf)
-        except (RobotError, RuntimeError, ValueError):
-            continue
-        out.append(StockRobot(name, urdf, model.nv))
-    return out
-
-
-def _unknown_robot(spec: str) -> RobotError:
-    names = ["yasukawa", *(r.name for r in list_stock_robots())]
-    close = difflib.get_close_matches(spec, names, n=4, cutoff=0.5)
-    hint = f"did you mean {', '.join(close)}? " if close else ""
-    return RobotError(
-        f"{spec}: no such file and no stock robot of that name; {hint}give a URDF path or see gvc-sim --list-robots"
-    )
-
-
-def _load_stock(name: str) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, np.ndarray, str]:
-    import example_robot_data
-
-    loader = _stock_loaders()[name]
-    if loader.free_flyer:
-        raise RobotError(f"{name}: a floating-base robot; gvc-sim needs a fixed-base arm (see gvc-sim --list-robots)")
-    with _captured_output() as noise:
-        try:
-            wrapper, error = example_robot_data.load(name), None
-        except (OSError, RuntimeError, ValueError) as exc:
-            error = exc
-    if error is not None:
-        raise RobotError(f"{name}: example-robot-data cannot load it ({_reason(noise, error)}); choose another robot")
-    urdf = str(Path(getattr(wrapper, "urdf", None) or _stock_urdf(loader) or name).resolve())
-    return wrapper.model, wrapper.visual_model, wrapper.collision_model, np.array(wrapper.q0, dtype=float), urdf
-
-
-def _first_line(exc: Exception) -> str:
-    """The gist of an exception's message in one line: Pinocchio's run to many lines, and its C++
-    exceptions start with the source file (``From file: ...``), so their ``message:`` line (and
-    the line after it, the loader's reason) is taken when there is one, else the first line."""
-    lines = [x.strip() for x in str(exc).strip().splitlines() if x.strip()]
-    if not lines:
-        return type(exc).__name__
-    for i, line in enumerate(lines):
-        if line.startswith("message:"):
-            gist = [line.removeprefix("message:").strip()]
-            if i + 1 < len(lines) and not lines[i + 1].startswith("Hint"):
-                gist.append(lines[i + 1])
-            return ": ".join(x.rstrip(".") for x in gist if x)
-    return lines[0]
-
-
-@contextlib.contextmanager
-def _captured_output() -> Iterator[list[str]]:
-    """Send the C-level stdout and stderr (file descriptors 1 and 2) to a temporary file while
-    the block runs, and put the lines written there into the list yielded (once the block ends).
-
-    Pinocchio's URDF and SRDF parsers (urdfdom, C++) print their own ``Error: ...`` lines to fd 2
-    whatever Python does with ``sys.stderr``; captured, they go into the one-line error instead.
-    """
-    lines: list[str] = []
-    for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(AttributeError, OSError, ValueError):
-            stream.flush()
-    libc = _libc()
-    saved: list[int] = []
-    try:
-        saved.extend(os.dup(fd) for fd in (1, 2))
-    except OSError:  # stdout or stderr closed: nothing to protect
-        for fd in saved:
-            os.close(fd)
-        yield lines
-        return
-    with tempfile.TemporaryFile() as tmp:
-        try:
-            os.dup2(tmp.fileno(), 1)
-            os.dup2(tmp.fileno(), 2)
-            yield lines
-        finally:
-            if libc is not None:
-                libc.fflush(None)  # C stdio buffers (std::cout is synced with them) go to the file, not the user
-            os.dup2(saved[0], 1)
-            os.dup2(saved[1], 2)
-            for fd in saved:
-                os.close(fd)
-            tmp.seek(0)
-            lines.extend(x.strip() for x in tmp.read().decode("utf-8", "replace").splitlines() if x.strip())
-
-
-def _libc():
-    import ctypes
-
-    try:
-        return ctypes.CDLL(None)
-    except OSError:  # pragma: no cover - no C library to flush (not on Linux or macOS)
-        return None
-
-
-def _reason(lines: Sequence[str], exc: Exception | None = None) -> str:
-    """The cause of a Pinocchio failure: its first ``Error:`` line (urdfdom's root cause), else
-    the exception's first line."""
-    errors = [x.split(":", 1)[1].strip() for x in lines if x.startswith("Error:") and x.split(":", 1)[1].strip()]
-    if errors:
-        return errors[0]
-    if exc is not None:
-        return _first_line(exc)
-    return lines[0] if lines else "no reason given"
-
-
-def _reference_configuration(model: pin.Model, srdf: Path) -> tuple[np.ndarray, list[str]]:
-    """The first ``<group_state>`` of an SRDF beside the URDF (its joint values), or the neutral
-    configuration with a warning when the SRDF cannot be read, holds a joint value that is not
-    a finite number, or names a joint the model lacks."""
-    from lxml import etree
-
-    q_ref = pin.neutral(model)
-    fallback = "; starting from the neutral configuration"
-    try:
-        check_input_file(srdf, "SRDF file")
-        root = etree.fromstring(srdf.read_bytes(), etree.XMLParser(resolve_entities=False, no_network=True))
-    except (ValueError, OSError, etree.XMLSyntaxError, MemoryError, RecursionError) as exc:
-        return q_ref, [f"{srdf}: reference configuration not read ({_first_line(exc)}){fallback}"]
-    states = [e for e in root.iter("group_state") if e.get("name")]
-    if not states:
-        return q_ref, []
-    state = states[0]
-    movable = set(list(model.names)[1:])
-    for joint in state.iter("joint"):
-        name, value = joint.get("name"), joint.get("value")
-        if name not in movable:
-            continue  # a fixed or locked joint: Pinocchio skips it too
-        tokens = (value or "").split()
-        count = model.joints[model.getJointId(name)].nv  # one angle or length per (1-dof) joint
-        if len(tokens) != count or not all(_NUMBER.fullmatch(t) and math.isfinite(float(t)) for t in tokens):
-            return q_ref, [
-                f"{srdf}: group_state {state.get('name')!r} joint {name!r} value={value!r} is not a finite number"
-                f"{fallback}"
-            ]
-    with _captured_output() as noise:
-        try:
-            pin.loadReferenceConfigurations(model, str(srdf), False)
-            error = None
-        except (RuntimeError, ValueError, TypeError, IndexError) as exc:
-            error = exc
-    if error is not None:
-        return q_ref, [f"{srdf}: reference configuration not read ({_reason(noise, error)}){fallback}"]
-    name = state.get("name")
-    q = model.referenceConfigurations[name] if name in model.referenceConfigurations else None
-    if q is None or len(q) != model.nq or not np.all(np.isfinite(q)):
-        reason = _reason(noise) if noise else "no configuration read"
-        return q_ref, [f"{srdf}: group_state {state.get('name')!r} not read ({reason}){fallback}"]
-    return np.array(q, dtype=float), []
-
-
-def _rotor_parameters(model: pin.Model, srdf: Path) -> list[str]:
-    """Add the armature of the SRDF's ``<rotor_params>`` to ``model`` in place: for each
-    ``<joint name mass gear_ratio>``, armature_k += Jm G² (``mass`` is the rotor's inertia Jm in
-    kg m², ``gear_ratio`` G), by :func:`pinocchio.loadRotorParameters`, as example-robot-data
-    reads its robots. Warnings (and no armature) for values that are not finite numbers, a
-    negative inertia, or a joint the model lacks."""
-    from lxml import etree
-
-    try:
-        root = etree.fromstring(srdf.read_bytes(), etree.XMLParser(resolve_entities=False, no_network=True))
-    except (OSError, etree.XMLSyntaxError, ValueError, MemoryError, RecursionError):
-        return []  # the reference configuration's reading already warns about an unreadable SRDF
-    joints = [j for params in root.iter("rotor_params") for j in params.iter("joint")]
-    if not joints:
-        return []
-    movable = set(list(model.names)[1:])
-    for joint in joints:
-        name, values = joint.get("name"), [joint.get("mass"), joint.get("gear_ratio")]
-        numbers = [float(v) if v is not None and _NUMBER.fullmatch(v.strip()) else math.nan for v in values]
-        if name not in movable or not all(math.isfinite(x) for x in numbers) or numbers[0] < 0:
-            why = f"no movable joint {name!r}" if name not in movable else "mass >= 0 and gear_ratio must be numbers"
-            return [f"{srdf}: <rotor_params> not read ({why}); simulated without armature"]
-        if model.joints[model.getJointId(name)].nv != 1:
-            return [f"{srdf}: <rotor_params> joint {name!r} has more than one velocity; simulated without armature"]
-    with _captured_output() as noise:
-        try:
-            pin.loadRotorParameters(model, str(srdf), False)
-        except (RuntimeError, ValueError, TypeError, IndexError) as exc:
-            return [f"{srdf}: <rotor_params> not read ({_reason(noise, exc)}); simulated without armature"]
-    return []
-
-
-def _load_file(path: Path) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, np.ndarray, list[str]]:
-    notes: list[str] = []
-    with _captured_output() as noise:
-        try:
-            model, error = pin.buildModelFromUrdf(str(path)), None
-        except (RuntimeError, ValueError, TypeError, IndexError, MemoryError) as exc:
-            error = exc
-    if error is not None:
-        raise _fail(path, f"Pinocchio cannot parse it ({_reason(noise, error)}); give a valid URDF") from None
-    dirs = [str(path.parent)]
-    with _captured_output() as noise:
-        try:
-            visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL, package_dirs=dirs)
-            collision = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION, package_dirs=dirs)
-            error = None
-        except (RuntimeError, ValueError, TypeError, IndexError, MemoryError) as exc:
-            error = exc
-    if error is not None:
-        notes.append(f"{path}: geometry not loaded ({_reason(noise, error)}); the dynamics do not need it")
-        visual, collision = pin.GeometryModel(), pin.GeometryModel()
-    q_ref = pin.neutral(model)
-    srdf = path.with_suffix(".srdf")
-    if srdf.exists():
-        q_ref, srdf_notes = _reference_configuration(model, srdf)
-        notes += srdf_notes + _rotor_parameters(model, srdf)
-    return model, visual, collision, q_ref, notes
-
-
-def _joint_ids(model: pin.Model, names: Iterable[str], source: str) -> list[int]:
-    movable = list(model.names)[1:]
-    ids = []
-    for name in names:
-        if name not in movable:
-            close = difflib.get_close_matches(name, movable, n=3, cutoff=0.4)
-            hint = f"did you mean {', '.join(close)}? " if close else ""
-            raise RobotError(f"{source}: --lock {name}: no such joint; {hint}the joints are {', '.join(movable)}")
-        ids.append(model.getJointId(name))
-    return ids
-
-
-def _reduced_reference(full: pin.Model, reduced: pin.Model, q_full: np.ndarray) -> np.ndarray:
-    """The configuration of ``reduced`` whose joints are where they are in ``q_full``."""
-    q = pin.neutral(reduced)
-    for j in range(1, reduced.njoints):
-        src = full.joints[full.getJointId(reduced.names[j])]
-        dst = reduced.joints[j]
-        q[dst.idx_q : dst.idx_q + dst.nq] = q_full[src.idx_q : src.idx_q + src.nq]
-    return q
 
 
 def check_mass_matrix(model: pin.Model, q: np.ndarray, source: str) -> None:
@@ -1010,126 +663,6 @@ def _child_link(model: pin.Model, joint: str) -> str:
         if frame.type == pin.FrameType.BODY and frame.parentJoint == jid:
             return frame.name
     return joint
-
-
-PACKAGED = Path(__file__).parent / "robots"
-"""Robots shipped inside the package, loadable by name: the paper's arm ``yasukawa`` and the
-benchmark arms ``pelican``, ``slotine-li`` and ``puma560`` (robots/README.md)."""
-
-
-def list_packaged_robots() -> list[StockRobot]:
-    """The robots shipped with gvc-pin (``PACKAGED/*.urdf``), by name: the paper's arm first, then
-    the others in alphabetical order."""
-    out = []
-    for urdf in sorted(PACKAGED.glob("*.urdf"), key=lambda p: (p.resolve() != PAPER_ARM_URDF.resolve(), p.stem)):
-        with _captured_output():
-            model = pin.buildModelFromUrdf(str(urdf))
-        out.append(StockRobot(urdf.stem, str(urdf), model.nv))
-    return out
-
-
-def load_robot(spec: str | Path, lock: Sequence[str] = ()) -> Robot:
-    """Load a URDF file, or a stock robot by name, into a :class:`Robot` (gravity 9.81 along -z).
-
-    ``spec`` is a path to a URDF file or the name of a fixed-base robot of example-robot-data
-    (see :func:`list_stock_robots`). ``lock`` names joints to freeze at the reference
-    configuration (Pinocchio's reduced model), e.g. a gripper's fingers. Armature and joint
-    damping of the URDF stay in ``model.armature`` and ``model.damping``. Raises
-    :class:`RobotError` with a one-line message for anything that cannot be simulated.
-    """
-    text = str(spec)
-    if not text.strip():
-        raise RobotError("the robot is empty; give a URDF path or a stock robot name (gvc-sim --list-robots)")
-    packaged = PACKAGED / f"{text}.urdf"
-    if "/" not in text and "\\" not in text and not _is(Path(text).exists) and _is(packaged.is_file):
-        text = str(packaged)  # a robot shipped with gvc-pin, by name (``gvc-sim yasukawa``)
-    path = Path(text)
-    path_like = text.endswith((".urdf", ".xml")) or "/" in text or "\\" in text
-    looks_like_file = _is(path.exists) or path_like
-    if not _is(path.is_file) and not path_like and text in _stock_loaders():  # a stock name wins over a directory
-        model, visual, collision, q_ref, source = _load_stock(text)
-        label = f"{text} ({Path(source).name})"  # messages name the stock robot, not its long path
-        try:
-            warnings = [w.replace(source, label, 1) for w in validate_urdf(source)]
-        except RobotError as exc:
-            raise RobotError(str(exc).replace(source, label, 1)) from None
-        name = source = text
-    elif not looks_like_file:
-        raise _unknown_robot(text)
-    else:
-        warnings = validate_urdf(path)
-        model, visual, collision, q_ref, notes = _load_file(path)
-        warnings += notes
-        source, name = str(path), model.name or path.stem
-        label = source
-
-    if lock:
-        ids = _joint_ids(model, lock, label)
-        full = model
-        model, (visual, collision) = pin.buildReducedModel(full, [visual, collision], ids, q_ref)
-        q_ref = _reduced_reference(full, model, q_ref)
-        warnings = [w for w in warnings if not any(f"joint {name!r} mimics" in w for name in lock)]
-        if model.nv == 0:
-            raise RobotError(f"{label}: --lock {','.join(lock)} freezes every joint; leave at least one free")
-    if model.nv == 0:
-        raise RobotError(f"{label}: no movable joint; a URDF with a revolute, continuous or prismatic joint is needed")
-    model.gravity.linear = GRAVITY.copy()
-    check_mass_matrix(model, q_ref, label)
-    robot = Robot(
-        name=name,
-        source=source,
-        model=model,
-        visual_model=visual,
-        collision_model=collision,
-        q_reference=q_ref,
-        warnings=tuple(" ".join(w.splitlines()) for w in warnings),  # one line each, whatever the names hold
-        locked=tuple(lock),
-    )
-    for warning in robot.warnings:  # through Python's warnings (gvc-sim prints them as its own lines)
-        _warnings.warn(warning, ValidationWarning, stacklevel=2)
-    return robot
-
-
-class ValidationWarning(UserWarning):
-    """A remark of the URDF validation: physically doubtful but simulable data (also in
-    :attr:`Robot.warnings`)."""
-
-
-# --- the paper's arm and configurations ------------------------------------------------------------
-
-PAPER_ARM_URDF = PACKAGED / "yasukawa.urdf"
-"""The paper's arm (Section 4): its URDF, the reference :func:`is_paper_arm` compares with."""
-
-
-def is_paper_arm(model: pin.Model, reference: str | Path = PAPER_ARM_URDF) -> bool:
-    """Whether ``model`` is the paper's arm by its content, whatever its name or file: the same
-    joints (types, placements, position limits, damping, friction, armature) carrying the same
-    masses, centres of mass and inertias as ``reference`` (robots/yasukawa.urdf), to 1e-9."""
-    reference = Path(reference)
-    if model.nv != 3 or model.nq != 3 or not reference.is_file():
-        return False
-    with _captured_output():
-        try:
-            ref = pin.buildModelFromUrdf(str(reference))
-        except (RuntimeError, ValueError):
-            return False
-    if model.njoints != ref.njoints:
-        return False
-
-    def close(a, b) -> bool:
-        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-        return a.shape == b.shape and bool(np.allclose(a, b, rtol=1e-9, atol=1e-12))
-
-    for j in range(1, ref.njoints):
-        if model.joints[j].shortname() != ref.joints[j].shortname():
-            return False
-        if not close(model.jointPlacements[j].homogeneous, ref.jointPlacements[j].homogeneous):
-            return False
-        a, b = model.inertias[j], ref.inertias[j]
-        if not (close(a.mass, b.mass) and close(a.lever, b.lever) and close(a.inertia, b.inertia)):
-            return False
-    vectors = ("lowerPositionLimit", "upperPositionLimit", "damping", "friction", "armature")
-    return all(close(getattr(model, name), getattr(ref, name)) for name in vectors)
 
 
 ABSURD_ANGLE = 100.0

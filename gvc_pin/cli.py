@@ -8,37 +8,52 @@ import re
 import shlex
 import sys
 import time
-import unicodedata
 import warnings
 from collections.abc import Callable, Sequence
 from difflib import get_close_matches
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from . import __version__
-from .controllers import PAPER_CONTROLLERS, controller_class, describe, resolve
+from .controllers import PAPER_CONTROLLERS, controller_class, resolve
 from .gvc import ORDERINGS
-from .metrics import METRICS, SYMBOLS, metrics
-from .results import human_size, read_summary, write_results
+from .report import (  # noqa: F401 - moved to gvc_pin.report; re-exported for their users
+    METRIC_ROWS,
+    QUANTITIES,
+    REPORT_TIMES,
+    ROUNDING,
+    Progress,
+    _cells,
+    _describe,
+    _fmt,
+    _origin,
+    _pad,
+    _ratio,
+    _time,
+    _width,
+    _written,
+    best_of,
+    format_table,
+    list_controllers,
+    list_robots,
+    list_trajectories,
+    ordinal,
+    summarize,
+)
+from .results import read_summary, write_results
 from .robot import (
     Robot,
     RobotError,
     check_configuration,
     check_input_file,
     joint_of_velocity,
-    list_packaged_robots,
-    list_stock_robots,
     load_robot,
 )
 from .scenario import Scenario, default_scenario, from_coordinates, lightest_mode, run, stable_step, step_limit
-from .simulate import MAX_STEPS, SimulationDiverged, SimulationResult, time_grid
+from .simulate import MAX_STEPS, SimulationDiverged, time_grid
 from .taskspace import task_frame
-from .trajectories import describe as describe_trajectories
 from .trajectories import trajectory_class, trajectory_table
-
-REPORT_TIMES = (0.5, 1.0, 1.5, 2.0, 3.0)
 
 
 class UsageError(ValueError):
@@ -598,299 +613,6 @@ def apply_scenario_file(args: argparse.Namespace, parser: argparse.ArgumentParse
         if action.choices is not None and converted not in action.choices:
             raise UsageError(f"--scenario {path}: {key} = {value!r}; choose one of {', '.join(action.choices)}")
         setattr(args, action.dest, converted)
-
-
-def list_robots() -> str:
-    """The ``--list-robots`` table: name, joints (nv), URDF file and origin of each robot known
-    by name, the ones shipped with gvc-pin first, then the stock robots of example-robot-data."""
-    rows = [(r, "gvc-pin") for r in list_packaged_robots()] + [(r, "example-robot-data") for r in list_stock_robots()]
-    width = max((len(r.name) for r, _ in rows), default=4)
-    files = max((len(Path(r.urdf).name) for r, _ in rows), default=4)
-    lines = [f"{'name':<{width}}  nv  {'urdf':<{files}}  from"]
-    lines += [f"{r.name:<{width}}  {r.nv:>2}  {Path(r.urdf).name:<{files}}  {origin}" for r, origin in rows]
-    return "\n".join(lines)
-
-
-def summarize(results: dict[str, SimulationResult], scenario: Scenario, t_f: float | None = None) -> dict:
-    """The numbers of the comparison table and of summary.json, by controller: ‖θ̃‖, ‖θ̃̇‖ and K
-    at the report times (recorded rows nearest to them), the metrics of :mod:`gvc_pin.metrics`
-    ("after t_f": ``t_f``, default the scenario's), and the controller's parameters."""
-    t_f = scenario.t_f if t_f is None else t_f
-    out = {}
-    for name, r in results.items():
-        times = [t for t in REPORT_TIMES if t <= r.t[-1] + 1e-9]
-        if not times or times[-1] < r.t[-1] - 1e-9:
-            times.append(float(r.t[-1]))  # always report the end of the run
-        row = {
-            "label": r.label,
-            "at": {
-                f"{t:g}": {
-                    "e_norm": float(r.e_norm[r.index(t)]),
-                    "ev_norm": float(r.ev_norm[r.index(t)]),
-                    "kinetic_energy": float(r.kinetic_energy[r.index(t)]),
-                }
-                for t in times
-            },
-            "metrics": metrics(r, t_f),
-            "max_abs_tau": np.abs(r.tau).max(axis=0).tolist(),
-            "status": r.status,
-            "params": dict(r.params),
-            "wall_time_s": r.wall_time,
-        }
-        if r.yinv_norm is not None:
-            row["min_yinv_norm"] = float(r.yinv_norm.min())
-        out[name] = row
-    return out
-
-
-QUANTITIES = (("e_norm", "‖θ̃‖", "rad"), ("ev_norm", "‖θ̃̇‖", "rad/s"), ("kinetic_energy", "K", "J"))
-METRIC_ROWS = tuple(
-    (key, SYMBOLS[key], METRICS[key][0])
-    for key in (
-        "e_int",
-        "e2_int",
-        "e_rms_after_tf",
-        "e_max_after_tf",
-        "effort",
-        "chattering",
-        "saturated_fraction",
-        "settling_time",
-        "x_err_final",
-        "x_err_max_after_tf",
-        "x_err_rms",
-    )
-)
-"""The second block of the table: metrics of :mod:`gvc_pin.metrics` shown when present."""
-
-
-def _width(text: str) -> int:
-    """Terminal columns of ``text`` (combining marks such as the tilde of θ̃ take none)."""
-    return sum(0 if unicodedata.combining(c) else 1 for c in text)
-
-
-def _pad(text: str, width: int, right: bool = False) -> str:
-    fill = " " * max(0, width - _width(text))
-    return fill + text if right else text + fill
-
-
-ROUNDING = 1e-10
-"""Values of one quantity closer than this times its scale in the run are equal as far as the
-arithmetic can tell (the final error of an exact law is 1e-14 rad of a 0.4 rad error)."""
-
-
-def best_of(vals: list[float | None], scale: float | None = None) -> float | None:
-    """The smallest value when it is smaller than every other by more than rounding
-    (:data:`ROUNDING` of ``scale``, by default the largest value), else ``None``: no best."""
-    finite = sorted(v for v in vals if v is not None and np.isfinite(v))
-    if len(finite) < 2:
-        return None
-    scale = max(abs(finite[0]), abs(finite[-1])) if scale is None else scale
-    return finite[0] if finite[1] - finite[0] > ROUNDING * scale else None
-
-
-def _cells(vals: list[float | None], fmt: str, scale: float | None = None) -> list[str]:
-    """Cells of one row, ``*`` on the best (smallest) value when it is best by more than rounding
-    and prints differently (:func:`best_of`)."""
-    best = best_of(vals, scale)
-    if best is not None and sum(format(v, fmt) == format(best, fmt) for v in vals if v is not None) > 1:
-        best = None
-    return ["—  " if v is None else format(v, fmt) + (" *" if v == best else "  ") for v in vals]
-
-
-def format_table(summary: dict) -> str:
-    """The comparison table: one column per controller, ``*`` on the smallest (best) value of
-    each error, energy and metric row, and the ratio CL/GVC when the paper's two laws both ran."""
-    names = list(summary)
-    paired = all(p in summary for p in PAPER_CONTROLLERS)
-    rows: list[tuple[str, str, list[str], str]] = []  # (t, quantity, cells, ratio)
-    scales = {  # a quantity's scale: its largest value in the table
-        key: max(abs(v) for n in names for at in summary[n]["at"].values() if np.isfinite(v := at.get(key, 0.0)))
-        for key, _, _ in QUANTITIES
-    }
-    for t in summary[names[0]]["at"]:
-        for i, (key, symbol, unit) in enumerate(QUANTITIES):
-            vals = [summary[n]["at"].get(t, {}).get(key) for n in names]
-            ratio = _ratio(summary, t, key) if paired else ""
-            cells = _cells(vals, ".4e", scales[key])
-            rows.append((_time(float(t)) if i == 0 else "", f"{symbol} [{unit}]", cells, ratio))
-        rows.append(("", "", [], ""))
-    for key, symbol, unit in METRIC_ROWS:
-        vals = [summary[n].get("metrics", {}).get(key) for n in names]
-        if all(v is None for v in vals):
-            continue
-        fmt = ".3f" if key in ("saturated_fraction", "settling_time") else ".4e"
-        rows.append(("", f"{symbol} [{unit}]", _cells(vals, fmt), ""))
-    rows.append(("", "", [], ""))
-    nv = len(summary[names[0]]["max_abs_tau"])
-    for k in range(nv):
-        cells = [
-            f"{summary[n]['max_abs_tau'][k]:.2f}  " if len(summary[n]["max_abs_tau"]) > k else "—  " for n in names
-        ]
-        rows.append(("peak" if k == 0 else "", f"|τ_{k + 1}| [N m]", cells, ""))
-    if any("min_yinv_norm" in summary[n] for n in names):
-        cells = [f"{summary[n]['min_yinv_norm']:.4f}  " if "min_yinv_norm" in summary[n] else "—  " for n in names]
-        rows.append(("min", "‖Υ⁻¹‖₂ [-]", cells, ""))
-
-    header = ("t [s]", "quantity", [summary[n].get("label", n) + "  " for n in names], "CL/GVC" if paired else "")
-    w_t, w_q = 5, max(_width(r[1]) for r in [*rows, header])
-    w_c = [max(_width(r[2][j]) for r in [*rows, header] if r[2]) for j in range(len(names))]
-
-    def line(t: str, q: str, cells: list[str], ratio: str) -> str:
-        parts = [_pad(t, w_t, right=True), _pad(q, w_q)]
-        parts += [_pad(c, w, right=True) for c, w in zip(cells or [""] * len(names), w_c, strict=True)]
-        if paired:
-            parts.append(_pad(ratio, 6, right=True))
-        return "  ".join(parts).rstrip()
-
-    lines = [line(*header), line("-" * w_t, "-" * w_q, ["-" * w for w in w_c], "-" * 6 if paired else "")]
-    lines += [line(*r) for r in rows]
-    while lines[-1] == "":
-        lines.pop()
-    if len(names) > 1:
-        lines.append("* the smallest (best) value" + ("; CL/GVC > 1: GVC smaller" if paired else ""))
-    return "\n".join(lines)
-
-
-def _time(t: float) -> str:
-    return f"{t:.1f}" if round(t, 1) == t else f"{t:g}"
-
-
-def _ratio(summary: dict, t: str, key: str) -> str:
-    cl, gvc = (summary[p]["at"].get(t, {}).get(key) for p in PAPER_CONTROLLERS)
-    return f"{cl / gvc:.2f}" if cl is not None and gvc else "—"
-
-
-class Progress:
-    """The run's progress bar (tqdm, only on a terminal): the integration of every controller
-    (in simulated seconds) and then the writing, with the rate and time left from the start;
-    nothing for a run over within ``delay`` seconds.
-    ``bar(name)`` is the per-controller callback factory :func:`gvc_pin.scenario.run` takes."""
-
-    WRITING = 0.15
-    """Share of the bar given to post-processing and writing the files."""
-
-    def __init__(
-        self,
-        duration: float,
-        controllers: Sequence[str],
-        disable: bool | None = None,
-        stream=None,
-        delay: float = 0.5,
-    ):
-        self.duration, self.controllers = duration, list(controllers)
-        total = duration * len(self.controllers)
-        self.writing = self.WRITING * total
-        self.bar = tqdm(
-            total=total + self.writing,
-            disable=disable,
-            file=stream or sys.stderr,
-            unit="s",
-            unit_scale=False,
-            bar_format="{desc:>16} {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
-            leave=False,
-            delay=delay,
-        )
-        self._done = 0.0
-
-    def __call__(self, name: str):
-        offset = self.controllers.index(name) * self.duration
-        self.bar.set_description_str(name, refresh=False)
-        stride = max(self.duration / 200.0, 1e-12)
-        last = [0.0]
-
-        def update(t: float) -> None:
-            if t - last[0] >= stride:
-                last[0] = t
-                self._advance(offset + t)
-
-        return update
-
-    def _advance(self, position: float) -> None:
-        if position > self._done:
-            self.bar.update(position - self._done)
-            self._done = position
-
-    def stage(self, what: str, fraction: float) -> None:
-        """Mark the writing stage ``what`` as reached, ``fraction`` of the way through it."""
-        self.bar.set_description_str(what, refresh=False)
-        self._advance(self.duration * len(self.controllers) + fraction * self.writing)
-
-    def close(self) -> None:
-        self.bar.close()
-
-
-def _describe(robot: Robot, scenario: Scenario, steps: int, controllers: Sequence[str]) -> str:
-    kd = _fmt(scenario.kd) if scenario.kd is not None else "each law's default (9; nqv 3 1/s)"
-    gains = f"K_D = {kd}, Λ = {_fmt(scenario.lam)}"
-    every = scenario.control_every()
-    if every == 0:
-        mode = "controller at every RK4 stage"
-    elif scenario.control_rate is None:
-        mode = "torque held over each step"
-    else:
-        mode = f"controller at {scenario.control_rate:g} Hz, torque held"
-    why = ""
-    if scenario.dt < Scenario.dt:
-        why = " (smaller than the paper's 0.005 s: RK4 needs it for these gains on this arm's lightest link)"
-    record = scenario.recording()
-    conditions = scenario.describe_conditions()
-    return (
-        f"{robot.name} ({_origin(robot)}): {robot.nv} joints; controllers {', '.join(controllers)}\n"
-        f"{scenario.describe_motion()}, start offset {_fmt(scenario.offset)} rad; {gains}\n"
-        f"RK4, {steps} steps of {scenario.dt:g} s{why} ({mode}), GVC ordering {scenario.ordering}"
-        + (f"; recording every {ordinal(record)} step" if record > 1 else "")
-        + (f"\nconditions: {conditions}" if conditions else "")
-    )
-
-
-def ordinal(n: int) -> str:
-    """English ordinal of a whole number: 1st, 2nd, 3rd, 4th, 11th, 12th, 13th, 21st, 102nd."""
-    suffix = "th" if n % 100 in (11, 12, 13) else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
-    return f"{n}{suffix}"
-
-
-def _origin(robot: Robot) -> str:
-    return "example-robot-data" if robot.source == robot.name else robot.source
-
-
-def _fmt(value: float | tuple[float, ...]) -> str:
-    return f"{value:g}" if isinstance(value, int | float) else "(" + ", ".join(f"{x:g}" for x in value) + ")"
-
-
-def _written(paths: list[Path], out: Path, summary: Path) -> str:
-    lines = [f"wrote {out}/"]
-    for p in paths:
-        what = {
-            ".csv": f"every recorded quantity of {p.stem}",
-            ".json": "configuration and numbers",
-            ".html": "3-D replay, opens offline in any browser"
-            if p.stem == "animation"
-            else "the run in one page: table, metrics, figures, 3-D, configuration",
-        }.get(p.suffix, "")
-        if p.stem.startswith("figure"):
-            what = "the paper's " + p.stem.replace("figure", "Figure ")
-        elif p.stem == "comparison":
-            what = "‖θ̃‖, ‖θ̃̇‖, K and ‖τ‖ of every controller"
-        elif p.stem == "taskspace":
-            what = "the frame's path and ‖x_d − x‖ of every controller"
-        size = p.stat().st_size if p.is_file() else 0
-        lines.append(f"  {_pad(p.name, 22)} {what} ({human_size(size)})")
-    lines.append(f"repeat with: gvc-sim --from {shlex.quote(str(summary))}")
-    return "\n".join(lines)
-
-
-def list_controllers() -> str:
-    """The ``--list-controllers`` table: name, law and source of every registered controller."""
-    rows = describe()
-    width = max(len(r[0]) for r in rows)
-    return "\n".join(f"{name:<{width}}  {law}\n{'':<{width}}  source: {source}" for name, law, source in rows)
-
-
-def list_trajectories() -> str:
-    """The ``--list-trajectories`` table: each kind of motion and what it is."""
-    rows = describe_trajectories()
-    width = max(len(r[0]) for r in rows)
-    return "\n".join(f"{kind:<{width}}  {what}" for kind, what in rows)
 
 
 def estimate_seconds(robot: Robot, scenario: Scenario, controllers: Sequence[str]) -> float:

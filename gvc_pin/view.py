@@ -33,7 +33,9 @@ import warnings
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from html import escape
+from importlib import resources
 from pathlib import Path
+from string import Template
 from typing import Any, ClassVar, TextIO
 
 import coal
@@ -71,6 +73,11 @@ ELEVATION = float(np.arctan(0.5))
 """The camera looks from +x, this far (about 27°) above the horizon."""
 VIEWER_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
 """The meshcat viewer (three.js and all) that meshcat ships; inlined into the HTML page."""
+
+
+def _asset(name: str) -> str:
+    """A file of ``gvc_pin/assets``: the pages' HTML templates (``string.Template``), style and scripts."""
+    return (resources.files("gvc_pin") / "assets" / name).read_text(encoding="utf-8")
 
 
 def rgb(color: str) -> tuple[float, float, float]:
@@ -496,17 +503,6 @@ class Scene:
 # The pages: the legend and title both show
 
 
-_OVERLAY_CSS = """\
-body { margin: 0; }
-#meshcat-pane { width: 100vw; height: 100vh; overflow: hidden; }
-#title { position: absolute; left: 12px; top: 10px; font: bold 16px sans-serif; color: #222;
-  background: rgba(255, 255, 255, 0.75); padding: 4px 10px; border-radius: 4px; max-width: 70vw; }
-#legend { position: absolute; left: 12px; bottom: 10px; font: 14px sans-serif; color: #222;
-  background: rgba(255, 255, 255, 0.75); padding: 6px 10px; border-radius: 4px; }
-#legend span { display: inline-block; width: 22px; height: 4px; margin: 0 4px 3px 10px; }
-"""
-
-
 def _legend(scene: Scene) -> str:
     items = [f'<span style="background:{escape(s.color)}"></span>{escape(s.label)}' for s in scene.styles.values()]
     items.append(f'<span style="background:#{_hex(DESIRED_COLOR):06x}"></span>desired (ghost and path)')
@@ -531,7 +527,7 @@ def _overlay(scene: Scene, title: str | None) -> str:
 class _MeshShare:
     """Each mesh file's data in the first object made of it only: the others' ``set_object`` commands
     get an empty geometry instead, and ``shared`` maps their paths to the path of the object that
-    carries the data. The page's :data:`_SHARE_JS` gives them that object's geometry."""
+    carries the data. The page's script (``assets/share.js``) gives them that object's geometry."""
 
     def __init__(self) -> None:
         self.shared: dict[str, str] = {}
@@ -558,32 +554,7 @@ class _MeshShare:
     def script(self) -> str:
         """The JavaScript that installs the sharing on ``viewer`` (before any command arrives)."""
         pairs = ",\n".join(f"  {_js_string(p)}: {_js_string(s)}" for p, s in self.shared.items())
-        return _SHARE_JS.replace("SHARED", "{\n" + pairs + "\n}" if pairs else "{}")
-
-
-_SHARE_JS = """\
-// each mesh file is sent once: the other objects made of it take that object's geometry as they come
-(function (viewer, shared) {
-  const waiting = {};  // path of an object carrying a mesh -> paths of the objects that show it too
-  for (const [path, source] of Object.entries(shared)) (waiting[source] = waiting[source] || []).push(path);
-  const mesh = (path) =>
-    viewer.scene_tree.find(path.split("/").filter((x) => x.length > 0).concat(["<object>"])).object;
-  function take(path) {
-    const object = mesh(path);
-    const geometry = mesh(shared[path]).geometry;
-    if (object.geometry === undefined || geometry === undefined || object.geometry === geometry) return;
-    object.geometry.dispose();
-    object.geometry = geometry;
-  }
-  const handle = viewer.handle_command.bind(viewer);
-  viewer.handle_command = function (command) {
-    handle(command);
-    if (command.type !== "set_object") return;
-    if (command.path in shared) take(command.path);
-    for (const path of waiting[command.path] || []) take(path);
-  };
-})(viewer, SHARED);
-"""
+        return _asset("share.js").replace("SHARED", "{\n" + pairs + "\n}" if pairs else "{}")
 
 
 class _RecordingWindow:
@@ -598,44 +569,6 @@ class _RecordingWindow:
         self.commands.append(umsgpack.packb(self.meshes.lower(command)))
 
 
-_PAGE = """<!DOCTYPE html>
-<html>
-<head>
-<meta charset="utf-8">
-<meta http-equiv="Content-Security-Policy" content="default-src 'none'; script-src 'unsafe-inline' 'unsafe-eval'; \
-style-src 'unsafe-inline'; img-src data: blob:; connect-src data: blob:; worker-src blob:">
-<title>{title}</title>
-<style>
-{css}</style>
-</head>
-<body>
-<div id="meshcat-pane"></div>
-{overlay}
-<script>
-{viewer_js}
-</script>
-<script>
-var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
-{share}
-var commands = [
-{commands}
-];
-for (const c of commands) {{
-  viewer.handle_command_bytearray(Uint8Array.from(atob(c), (ch) => ch.charCodeAt(0)));
-}}
-// animation.html#t=0.5 opens paused at t = 0.5 s
-var match = /[#&]t=([0-9.]+)/.exec(window.location.hash);
-if (match) {{
-  viewer.animator.pause();
-  viewer.animator.seek(parseFloat(match[1]));
-  viewer.animator.display_progress(parseFloat(match[1]));
-}}
-</script>
-</body>
-</html>
-"""
-
-
 def html(robot: Robot, results: Mapping[str, SimulationResult], fps: float = FPS, title: str | None = None) -> str:
     """A self-contained meshcat page replaying ``results`` (viewer JavaScript inlined, no network), with
     ``title`` (e.g. the run's conditions; default: the robot and the controllers) and a legend."""
@@ -646,9 +579,9 @@ def html(robot: Robot, results: Mapping[str, SimulationResult], fps: float = FPS
     viewer.set_animation(anim, play=True, repetitions=1_000_000)
     viewer_js = VIEWER_JS.read_text(encoding="utf-8").replace("</script", "<\\/script")
     commands = ",\n".join(f'"{base64.b64encode(c).decode("ascii")}"' for c in window.commands)
-    return _PAGE.format(
+    return Template(_asset("replay.html")).substitute(
         title=escape(f"gvc-pin: {_heading(scene, title)}"),
-        css=_OVERLAY_CSS,
+        css=_asset("overlay.css"),
         overlay=_overlay(scene, title),
         viewer_js=viewer_js,
         share=window.meshes.script(),
@@ -717,31 +650,6 @@ web and ZMQ bound to the address given as its second (127.0.0.1 unless the user 
 
 LOCAL = "127.0.0.1"
 """Where the live view listens unless ``host`` says otherwise: this machine alone."""
-
-_LIVE_PAGE = """<!DOCTYPE html>
-<html>
-<head>
-<meta charset="utf-8">
-<title>{title}</title>
-<style>
-{css}</style>
-</head>
-<body>
-<div id="meshcat-pane"></div>
-{overlay}
-<script type="text/javascript" src="main.min.js"></script>
-<script>
-var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
-{share}
-try {{
-  viewer.connect();
-}} catch (e) {{
-  console.info("Not connected to the MeshCat websocket server: ", e);
-}}
-</script>
-</body>
-</html>
-"""
 
 
 class _ServerWindow(ViewerWindow):
@@ -826,9 +734,9 @@ def serve(
             viewer = meshcat.Visualizer(window=window)
             try:
                 scene = Scene(viewer, robot, results)
-                page = _LIVE_PAGE.format(
+                page = Template(_asset("live.html")).substitute(
                     title=escape(f"gvc-pin: {_heading(scene, title)}"),
-                    css=_OVERLAY_CSS,
+                    css=_asset("overlay.css"),
                     overlay=_overlay(scene, title),
                     share=viewer.window.meshes.script(),
                 )

@@ -24,7 +24,7 @@ from typing import Literal
 import numpy as np
 
 Ordering = Literal["loduha-ravani", "jain-rodriguez"]
-ORDERINGS: tuple[str, ...] = ("loduha-ravani", "jain-rodriguez")
+ORDERINGS: tuple[Ordering, ...] = ("loduha-ravani", "jain-rodriguez")
 
 
 def _lower(ordering: str) -> bool:

@@ -30,7 +30,7 @@ import sys
 import tempfile
 import time
 import warnings
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from html import escape
 from importlib import resources
@@ -206,7 +206,7 @@ def visual_points(model: pin.Model, visual: pin.GeometryModel, q_rows: np.ndarra
             lo = hi = np.zeros(3)
         corners.append(np.array([[(hi if (k >> a) & 1 else lo)[a] for a in range(3)] for k in range(8)]))
     data, geometry_data = model.createData(), visual.createData()
-    out = []
+    out: list[np.ndarray] = []
     for q in q_rows:
         pin.framesForwardKinematics(model, data, q)
         pin.updateGeometryPlacements(model, data, visual, geometry_data)
@@ -278,7 +278,7 @@ class _Strip(mg.Geometry):
         }
 
 
-def _hex(colour: tuple[float, ...]) -> int:
+def _hex(colour: Sequence[float] | np.ndarray) -> int:
     r, g, b = (round(255 * min(max(float(c), 0.0), 1.0)) for c in colour[:3])
     return (r << 16) + (g << 8) + b
 

@@ -30,7 +30,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..dynamics import without_gravity
-from ..gvc import ORDERINGS
+from ..gvc import ORDERINGS, Ordering
 from ..trajectories import Trajectory
 
 Reference = tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -85,7 +85,9 @@ def switching_gain(
 def switching_params(K: np.ndarray | None, phi: np.ndarray | None) -> dict[str, Any]:
     """The switching term's settings for :meth:`Controller.params` (none when it is off, so a run
     without it records what it always did)."""
-    return {} if K is None else {"switching": K.tolist(), "boundary": phi.tolist()}
+    if K is None or phi is None:  # both or neither (switching_gain)
+        return {}
+    return {"switching": K.tolist(), "boundary": phi.tolist()}
 
 
 def saturation(x: np.ndarray) -> np.ndarray:
@@ -166,7 +168,7 @@ class Controller:
         self.trajectory = trajectory
         self.K_D = diagonal_gain(self.default_kd if kd is None else kd, model.nv, "kd")
         self.Lambda = diagonal_gain(lam, model.nv, "lambda")
-        self.ordering = ordering
+        self.ordering: Ordering = ordering  # one of ORDERINGS: checked above
         self.model0 = without_gravity(model)
         self.damping = model.damping.copy()  # joint damping D θ̇ of the model, compensated by model-based laws
         self.damping.flags.writeable = False

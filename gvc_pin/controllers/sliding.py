@@ -56,7 +56,10 @@ def factor_gain(
 
     ``switching = (K, φ)`` adds the switching term in the law's coordinates: Υ⁻ᵀ K sat(s_u/φ)
     with s_u = Υ⁻¹ s = Fᵀ s (GVC), or Υₙ⁻ᵀ K sat(s_ν/φ) with s_ν = Υₙ⁻¹ s = N^½ Fᵀ s (normalized)."""
-    model, data = (c.model, ws.data) if model is None else (model, data)
+    if model is None:
+        model, data = c.model, ws.data
+    elif data is None:
+        data = model.createData()
     M = pin.crba(model, data, q)
     if c.ordering == "loduha-ravani":
         R, info = lapack.dpotrf(M, lower=0)  # M = Rᵀ R, R upper

@@ -354,14 +354,15 @@ def _check_tree(path: Path, root) -> None:
                 if kind is not None
                 else f"joint {name!r} has no type attribute; give type='revolute' (or continuous, prismatic, fixed)",
             )
-        ends = {}
+        ends: dict[str, str] = {}
         for role in ("parent", "child"):
             sub = element.find(role)
-            ends[role] = None if sub is None else sub.get("link")
-            if ends[role] is None:
+            link = None if sub is None else sub.get("link")
+            if link is None:
                 raise _fail(path, f"joint {name!r} has no <{role} link='...'/>; name its {role} link")
-            if ends[role] not in links:
-                raise _fail(path, f"joint {name!r}: <{role} link={ends[role]!r}/> names no <link>; fix the link name")
+            if link not in links:
+                raise _fail(path, f"joint {name!r}: <{role} link={link!r}/> names no <link>; fix the link name")
+            ends[role] = link
         if ends["parent"] == ends["child"]:
             raise _fail(path, f"joint {name!r} has link {ends['child']!r} as its parent and its child; fix one of them")
         child = ends["child"]

@@ -32,7 +32,8 @@ def sample(trajectory: Trajectory, times: np.ndarray) -> Samples:
     if hasattr(trajectory, "sample"):
         return trajectory.sample(times)
     rows = [trajectory(float(t)) for t in times]
-    return tuple(np.array([r[i] for r in rows]) for i in range(3))
+    q, qd, qdd = (np.array([r[i] for r in rows]) for i in range(3))
+    return q, qd, qdd
 
 
 class Motion:

@@ -242,18 +242,26 @@ class Cartesian(PiecewiseQuintic):
         return motion
 
     @property
+    def _solved_on(self) -> pin.Model:
+        """The model the inverse kinematics solved the path on (:meth:`from_spec` always gives one)."""
+        if self.model is None:
+            raise ValueError("trajectory cartesian: no model; build the motion with Cartesian.from_spec(spec, model)")
+        return self.model
+
+    @property
     def frame_name(self) -> str:
         """The frame that draws the path (the task-space frame of a run by default)."""
-        return self.model.frames[self.frame].name
+        return self._solved_on.frames[self.frame].name
 
     def path_error(self, times: np.ndarray, data: pin.Data | None = None) -> tuple[float, float]:
         """(max ‖FK(θ_d(t)) − x_d(t)‖, the time of it) over ``times``."""
-        data = data or self.model.createData()
+        model = self._solved_on
+        data = data or model.createData()
         Q = self.sample(times)[0]
         x_d, _ = self.path(times)
         errors = np.empty(len(times))
         for i, q in enumerate(Q):
-            pin.framesForwardKinematics(self.model, data, q)
+            pin.framesForwardKinematics(model, data, q)
             errors[i] = np.linalg.norm(data.oMf[self.frame].translation - x_d[i])
         k = int(np.argmax(errors))
         return float(errors[k]), float(times[k])

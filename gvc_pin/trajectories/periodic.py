@@ -8,6 +8,7 @@ judged (the metrics "after t_f": the start offset has died out by then).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -17,6 +18,11 @@ import pinocchio as pin
 
 from .base import Motion, Samples, check_keys, check_limits, configurations, coordinates, matrix, number, per_joint
 from .registry import register_trajectory
+
+
+def _said(words: str, row: int) -> str:
+    """``words`` whatever the row: the ``where`` of :func:`check_limits` for a one-row check."""
+    return words
 
 
 def _offset(kind: str, spec: Mapping[str, Any], model: pin.Model) -> np.ndarray:
@@ -59,7 +65,7 @@ class Sine(Motion):
         phase = per_joint("sine", "phase", table["phase"], model)
         t_f = number("sine", "t_f", table.get("t_f", 1.0), minimum=0.0)
         for sign, word in ((1, "offset + amplitude:"), (-1, "offset - amplitude:")):
-            check_limits("sine", model, (offset + sign * np.abs(amplitude))[None], lambda _, w=word: w)
+            check_limits("sine", model, (offset + sign * np.abs(amplitude))[None], functools.partial(_said, word))
         return cls(offset, amplitude, frequency, phase, t_f, model)
 
     def sample(self, times: np.ndarray) -> Samples:
@@ -107,7 +113,7 @@ class Fourier(Motion):
         frequency = number("fourier", "frequency", spec.get("frequency", 0.2), positive=True)
         if "a" not in spec and "b" not in spec:
             raise ValueError("trajectory fourier: give a or b, the sine and cosine amplitudes (rad) of each harmonic")
-        coeffs = []
+        coeffs: list[np.ndarray | None] = []
         for key in ("a", "b"):
             value = spec.get(key)
             if value is None:

@@ -24,7 +24,7 @@ import math
 import re
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, ClassVar, Protocol, TypeVar, cast
 
 import pinocchio as pin
 
@@ -40,7 +40,18 @@ SOURCE_KEYS = ("source", "source_sha256")
 (summary.json), never passed to the kind."""
 
 _NAME = re.compile(r"^[a-z][a-z0-9]*(-[a-z0-9]+)*$")
-_registry: dict[str, type] = {}
+
+
+class TrajectoryKind(Protocol):
+    """What the registry holds: a class built from its table, registered under ``kind``."""
+
+    kind: ClassVar[str]
+
+    @classmethod
+    def from_spec(cls, spec: dict[str, Any], model: pin.Model) -> Trajectory: ...
+
+
+_registry: dict[str, type[TrajectoryKind]] = {}
 _entry_points_loaded = [False]
 
 T = TypeVar("T", bound=type)
@@ -63,8 +74,9 @@ def register_trajectory(kind: str):
         known = _registry.get(kind)
         if known is not None and known is not cls and known.__qualname__ != cls.__qualname__:
             raise ValueError(f"a trajectory kind {kind!r} is registered already ({known.__module__}.{known.__name__})")
-        cls.kind = kind
-        _registry[kind] = cls
+        registered = cast("type[TrajectoryKind]", cls)  # it has its from_spec: checked above
+        registered.kind = kind
+        _registry[kind] = registered
         return cls
 
     return decorate
@@ -84,7 +96,7 @@ def trajectory_kinds() -> tuple[str, ...]:
     return tuple(sorted(_registry, key=lambda k: k != DEFAULT_KIND))
 
 
-def trajectory_class(kind: str) -> type:
+def trajectory_class(kind: str) -> type[TrajectoryKind]:
     """The class registered under ``kind``; ``ValueError`` naming the known kinds otherwise."""
     _load_entry_points()
     try:

@@ -56,6 +56,9 @@ class PiecewiseQuintic(Motion):
     velocities: np.ndarray = field(repr=False)
     accelerations: np.ndarray = field(repr=False)
     model: pin.Model | None = field(repr=False)
+    position: PPoly = field(init=False, repr=False)  # θ(t) between the knots, and its derivatives
+    velocity: PPoly = field(init=False, repr=False)
+    acceleration: PPoly = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         knots = np.stack([self.points, self.velocities, self.accelerations], axis=1)  # (n, 3 orders, nv)

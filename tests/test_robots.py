@@ -112,6 +112,19 @@ def test_lock_makes_a_massless_finger_usable():
     assert np.linalg.eigvalsh(M)[0] > 1e-6 * np.abs(M).max()
 
 
+# --- comments ----------------------------------------------------------------------------------
+
+
+def test_comments_anywhere_load_as_pinocchio_reads_them(tmp_path):
+    """A comment before a link's shape (where a reader looking for the first child element would
+    take it for one) is no element: the file is valid, and the visual is the box given."""
+    visual = '<visual><geometry><!-- a box --><box size="0.1 0.2 0.3"/></geometry></visual>'
+    text = two_link().replace('<link name="l2">', f'<link name="l2"><!-- the last link -->{visual}')
+    arm = load_robot(write(tmp_path, text))
+    (box,) = [g for g in arm.visual_model.geometryObjects if g.parentJoint == arm.model.getJointId("j2")]
+    np.testing.assert_allclose(2 * box.geometry.halfSide, [0.1, 0.2, 0.3])
+
+
 # --- continuous, prismatic and mimic joints -----------------------------------------------------
 
 

@@ -76,7 +76,8 @@ VIEWER_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
 
 
 def _asset(name: str) -> str:
-    """A file of ``gvc_pin/assets``: the pages' HTML templates (``string.Template``), style and scripts."""
+    """A file of ``gvc_pin/assets``: the pages' HTML templates (``string.Template``), their style and
+    scripts, the live view's server."""
     return (resources.files("gvc_pin") / "assets" / name).read_text(encoding="utf-8")
 
 
@@ -610,43 +611,7 @@ def write_html(
 
 
 # ---------------------------------------------------------------------------------------------------
-# The live view
-
-_SERVER = """\
-import sys
-import tornado.websocket
-import meshcat.servers.zmqserver as z
-
-z.VIEWER_ROOT = sys.argv.pop(1)  # our page (legend and title) beside meshcat's viewer
-
-
-def forward_to_websockets(self, frames):  # a tab closing meanwhile must not leave the client unanswered
-    for websocket in list(self.websocket_pool):
-        try:
-            websocket.write_message(frames[2], binary=True)
-        except tornado.websocket.WebSocketClosedError:
-            pass
-
-
-z.ZMQWebSocketBridge.forward_to_websockets = forward_to_websockets
-make_app = z.ZMQWebSocketBridge.make_app
-
-
-def bound_app(self):  # meshcat binds its web server to every interface: bind it to our host alone
-    app = make_app(self)
-    listen = app.listen
-    app.listen = lambda port, **kwargs: listen(port, address=self.host, **kwargs)
-    return app
-
-
-z.ZMQWebSocketBridge.make_app = bound_app
-bridge = z.ZMQWebSocketBridge(host=sys.argv.pop(1))  # its ZMQ socket too (tcp://HOST:PORT)
-print(f"zmq_url={bridge.zmq_url}", flush=True)
-print(f"web_url={bridge.web_url}", flush=True)
-bridge.run()
-"""
-"""The meshcat server (meshcat.servers.zmqserver) serving the folder given as its first argument,
-web and ZMQ bound to the address given as its second (127.0.0.1 unless the user asks)."""
+# The live view (its server: assets/meshcat_server.py)
 
 LOCAL = "127.0.0.1"
 """Where the live view listens unless ``host`` says otherwise: this machine alone."""
@@ -661,7 +626,7 @@ class _ServerWindow(ViewerWindow):
         self.log = log
         with open(log, "wb") as out:
             self.server_proc = subprocess.Popen(
-                [sys.executable, "-u", "-c", _SERVER, str(root), host],
+                [sys.executable, "-u", "-c", _asset("meshcat_server.py"), str(root), host],
                 stdin=subprocess.DEVNULL,
                 stdout=out,
                 stderr=subprocess.STDOUT,

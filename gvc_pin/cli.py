@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import re
 import shlex
 import sys
@@ -13,13 +12,13 @@ import warnings
 from collections.abc import Callable, Sequence
 from difflib import get_close_matches
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from tqdm import tqdm
 
-from . import __version__
-from .controllers import PAPER_CONTROLLERS, controller_class, describe, resolve
-from .gvc import ORDERINGS
+from . import args as args_
+from .controllers import PAPER_CONTROLLERS, controller_class, describe
 from .metrics import METRICS, SYMBOLS, metrics
 from .results import human_size, read_summary, write_results
 from .robot import (
@@ -33,10 +32,11 @@ from .robot import (
     load_robot,
 )
 from .scenario import Scenario, default_scenario, from_coordinates, lightest_mode, run, stable_step, step_limit
-from .simulate import MAX_STEPS, SimulationDiverged, SimulationResult, time_grid
+from .settings import Role, Setting, SettingError, add_arguments, file_keys, in_file, load_toml, value_of
+from .simulate import SimulationDiverged, SimulationResult, time_grid
 from .taskspace import task_frame
 from .trajectories import describe as describe_trajectories
-from .trajectories import trajectory_class, trajectory_table
+from .trajectories import trajectory_class
 
 REPORT_TIMES = (0.5, 1.0, 1.5, 2.0, 3.0)
 
@@ -45,324 +45,40 @@ class UsageError(ValueError):
     """A bad option: one line naming the option and the fix."""
 
 
-class OneLineParser(argparse.ArgumentParser):
-    """argparse with errors in one line (exit 2, no usage dump); comma lists of negative numbers are values."""
-
-    def __init__(self, *args, **kwargs) -> None:
-        super().__init__(*args, **kwargs)
-        # "--goal -2.8,1.0": a comma list starting with a minus sign is a value, not an option
-        self._negative_number_matcher = re.compile(r"^-\.?\d[\d.eE+-]*(,[-+]?[\d.eE+-]*)*$")
-
-    def error(self, message: str) -> None:  # one line, exit 2, no usage dump
-        self.exit(2, f"{self.prog}: error: {message}{self._suggestion(message)}; see {self.prog} --help\n")
-
-    def _suggestion(self, message: str) -> str:
-        """``; did you mean --controller?`` for a mistyped option (the close matches of each unknown one)."""
-        prefix = "unrecognized arguments: "
-        if not message.startswith(prefix):
-            return ""
-        known = [s for action in self._actions for s in action.option_strings if s.startswith("--")]
-        hints = []
-        for word in message[len(prefix) :].split():
-            if word.startswith("--"):
-                close = get_close_matches(word.split("=", 1)[0], known, n=1, cutoff=0.7)
-                if close:
-                    hints.append(f"{word.split('=', 1)[0]}: did you mean {close[0]}?")
-        return "; " + "; ".join(hints) if hints else ""
-
-
-def _numbers(text: str) -> tuple[float, ...]:
-    try:
-        values = tuple(float(x) for x in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number or a comma list of numbers") from None
-    if not all(math.isfinite(x) for x in values):
-        raise argparse.ArgumentTypeError(f"{text!r} must be finite")
-    return values
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
-    return value
-
-
-def _nonnegative_numbers(text: str) -> tuple[float, ...]:
-    values = _numbers(text)
-    if any(x < 0 for x in values):
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
-    return values
-
-
-def _pair(text: str) -> tuple[float, float]:
-    values = _nonnegative_numbers(text)
-    if len(values) > 2:
-        raise argparse.ArgumentTypeError(f"{text!r} has {len(values)} values; give one or two numbers >= 0")
-    return (values[0], values[1] if len(values) == 2 else 0.0)
-
-
-def _noise(text: str) -> tuple[float, float]:
-    values = _nonnegative_numbers(text)
-    if len(values) != 2:
-        raise argparse.ArgumentTypeError(
-            f"{text!r} has {len(values)} value{'s' * (len(values) != 1)}; give SIGMA_Q,SIGMA_V (e.g. {values[0]:g},0 "
-            "for noise on θ alone)"
-        )
-    return values
-
-
-def _percent(text: str) -> float:
-    (value,) = _nonnegative_numbers(text) if "," not in text else (float("nan"),)
-    if not 0 <= value < 100:
-        raise argparse.ArgumentTypeError(f"{text!r} must be a percentage in [0, 100)")
-    return value
-
-
-def whole_number(minimum: int):
-    """An argparse type: a whole number >= ``minimum`` (one line naming the value otherwise)."""
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"{text!r} must be >= {minimum}")
-        return value
-
-    return parse
-
-
-_whole, _seed = whole_number(1), whole_number(0)
-
-
-def _payload(text: str) -> tuple[float, str | None]:
-    mass, _, frame = text.partition("@")
-    value = _positive(mass) if mass.strip() not in ("0", "0.0") else 0.0
-    if "@" in text and not frame.strip():
-        raise argparse.ArgumentTypeError(f"{text!r} names no frame after @; give MASS@FRAME or MASS")
-    return value, frame.strip() or None
-
-
-def _limit(text: str) -> tuple[float, ...] | str:
-    if text.strip().lower() == "urdf":
-        return "urdf"
-    values = _numbers(text)
-    if any(x <= 0 for x in values):
-        raise argparse.ArgumentTypeError(f"{text!r} must be positive (N m), or urdf")
-    return values
-
-
-def _time_range(text: str) -> tuple[float, float]:
-    values = _numbers(text)
-    if len(values) != 2 or not values[0] < values[1] or values[0] < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a time range; give T0,T1 in s with 0 <= T0 < T1")
-    return values[0], values[1]
-
-
-def _controllers(text: str) -> tuple[str, ...]:
-    try:
-        return resolve(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
-def _robot(text: str) -> str:
-    if not text.strip():
-        raise argparse.ArgumentTypeError("empty; give a URDF file or a stock robot name (gvc-sim --list-robots)")
-    return text
-
-
-def _out(text: str) -> Path:
-    if not text.strip():
-        raise argparse.ArgumentTypeError("empty; give an output directory, e.g. --out results")
-    return Path(text)
-
-
-def _names(text: str) -> tuple[str, ...]:
-    names = tuple(dict.fromkeys(x.strip() for x in text.split(",") if x.strip()))
-    if not names:
-        raise argparse.ArgumentTypeError(f"{text!r} names no joint; give JOINT[,JOINT...]")
-    return names
-
-
-def _trajectory(value) -> dict:
-    """A ``--trajectory`` value (kind, TOML or CSV file, inline table; a table in a scenario file)."""
-    try:
-        return trajectory_table(value)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc).removeprefix("--trajectory ")) from None
+# the argparse types live in gvc_pin.args; their old names here keep working
+OneLineParser, whole_number = args_.OneLineParser, args_.whole_number
+_numbers, _positive, _nonnegative_numbers = args_.numbers, args_.positive, args_.nonnegative_numbers
+_pair, _noise, _percent, _payload, _limit = args_.pair, args_.noise, args_.percent, args_.payload, args_.limit
+_time_range, _controllers, _robot, _out = args_.time_range, args_.controllers, args_.robot, args_.out
+_names, _trajectory, _whole, _seed = args_.names, args_.trajectory, args_.whole, args_.seed
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """gvc-sim's parser: every option of :data:`gvc_pin.settings.SETTINGS`."""
     p = OneLineParser(
         prog="gvc-sim",
         description="Track a desired motion (the paper's quintic, or any --trajectory) with the classical (eq. 8) "
         "and GVC (eqs. 9-10) sliding-mode controllers and compare them. Defaults reproduce Section 4 of the paper.",
     )
-    p.add_argument(
-        "robot",
-        nargs="?",
-        type=_robot,
-        help="URDF file of a fixed-base arm (e.g. robots/yasukawa.urdf) or a stock robot name (e.g. ur5, panda); "
-        "optional with --from",
-    )
-    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    p.add_argument(
-        "--list-robots",
-        action="store_true",
-        help="list the arms shipped with gvc-pin and the stock robots that load, and exit",
-    )
-    p.add_argument(
-        "--scenario", type=Path, metavar="FILE.toml", help="TOML file of options by their CLI names (CLI wins)"
-    )
-    p.add_argument("--lock", type=_names, metavar="JOINT[,JOINT...]", help="freeze these joints (e.g. a gripper)")
-    p.add_argument("--start", type=_numbers, help="start coordinates, one per joint velocity (rad, m for prismatic)")
-    p.add_argument("--goal", type=_numbers, help="goal coordinates, one per joint velocity (rad, m for prismatic)")
-    p.add_argument("--t-f", dest="t_f", type=_positive, metavar="S", help="duration of the quintic in s (default 1)")
-    p.add_argument(
-        "--trajectory",
-        type=_trajectory,
-        metavar="KIND|FILE",
-        help="the desired motion: a kind (its defaults), a TOML file with a top-level kind, a CSV file of samples "
-        "(t,q_1,...) or an inline table '{kind = \"sine\", frequency = 1}' (default the quintic; "
-        "see --list-trajectories)",
-    )
-    p.add_argument("--list-trajectories", action="store_true", help="list the kinds of motion, and exit")
-    p.add_argument("--frame", metavar="NAME", help="the frame whose position is recorded (default the last frame)")
-    p.add_argument(
-        "--from",
-        dest="from_",
-        metavar="SUMMARY",
-        type=Path,
-        help="repeat the run recorded in DIR/summary.json; options given here override the file's",
-    )
-    p.add_argument(
-        "--controller",
-        type=_controllers,
-        metavar="NAME[,NAME...]|all",
-        help="which controllers to run (default classical,gvc, the paper's; see --list-controllers)",
-    )
-    p.add_argument("--list-controllers", action="store_true", help="list the controllers, their laws and sources")
-    p.add_argument(
-        "--kd",
-        type=_numbers,
-        help="K_D diagonal: one value or one per joint (default 9; nqv's is a rate, default 3 1/s)",
-    )
-    p.add_argument("--lambda", dest="lam", type=_numbers, help="Λ diagonal: one value or one per joint (default 12)")
-    p.add_argument("--dt", type=_positive, help="RK4 step in s (default 0.005, smaller when the arm's gains need it)")
-    p.add_argument("--duration", type=_positive, help="simulated time in s (default 3)")
-    p.add_argument(
-        "--ordering", choices=ORDERINGS, help="GVC factorization ordering (default loduha-ravani, the paper's)"
-    )
-    p.add_argument(
-        "--sampled",
-        action=argparse.BooleanOptionalAction,
-        default=None,
-        help="hold the torque over each RK4 step (default: controller at every stage)",
-    )
-    c = p.add_argument_group("conditions (plant, actuators, sensors; all off by default)")
-    c.add_argument(
-        "--payload", type=_payload, metavar="MASS[@FRAME]", help="point mass in kg at a frame (default the last)"
-    )
-    c.add_argument(
-        "--model-error", type=_percent, metavar="PCT", help="perturb the plant's inertias at random by ±PCT %%"
-    )
-    c.add_argument("--seed", type=_seed, help="seed of --model-error and --noise (default 0)")
-    c.add_argument("--plant", metavar="FILE.urdf", help="integrate another URDF of the same arm as the plant")
-    c.add_argument("--friction", type=_pair, metavar="VISCOUS[,COULOMB]", help="unmodelled joint friction of the plant")
-    c.add_argument(
-        "--torque-limit", type=_limit, metavar="LIST|urdf", help="|τ_k| <= limit (N m), or the URDF's effort"
-    )
-    c.add_argument(
-        "--noise", type=_noise, metavar="SIGMA_Q,SIGMA_V", help="Gaussian noise on the θ, θ̇ the controller reads"
-    )
-    c.add_argument("--control-rate", type=_positive, metavar="HZ", help="run the controller at HZ, zero-order hold")
-    c.add_argument(
-        "--armature",
-        type=_nonnegative_numbers,
-        metavar="LIST",
-        help="motor armature (reflected rotor inertia, kg m^2), one value or one per joint, in model and plant",
-    )
-    c.add_argument(
-        "--gamma",
-        type=_nonnegative_numbers,
-        help="adaptation rate γ of the adaptive laws, relative to each body's size (default 0.001)",
-    )
-    c.add_argument(
-        "--switching",
-        type=_nonnegative_numbers,
-        metavar="K",
-        help="switching term K sat(σ/φ) of the sliding laws on their own sliding variable: one K or one per joint "
-        "(default off)",
-    )
-    c.add_argument(
-        "--boundary",
-        type=_numbers,
-        metavar="PHI",
-        help="boundary layer φ of the switching term: one value or one per joint (default 0.05)",
-    )
-    p.add_argument("--record-every", type=_whole, metavar="K", help="record every K-th RK4 step (default: ~5 ms apart)")
-    p.add_argument("--record-dt", type=_positive, metavar="T", help="record a step every T seconds (rounded to steps)")
-    p.add_argument("--max-steps", type=_whole, help=f"refuse runs of more RK4 steps than this (default {MAX_STEPS})")
-    p.add_argument("--out", type=_out, default=Path("results"), help="output directory (default results/)")
-    p.add_argument("--bench", action="store_true", help="time the controllers, an RK4 step and raw Pinocchio calls")
-    p.add_argument(
-        "--bench-batch",
-        action="store_true",
-        help="time the batched lock-step simulator on a 1000-run gain study of both paper laws against the naive loop",
-    )
-    p.add_argument(
-        "--bench-scaling",
-        action="store_true",
-        help="time the controllers against nv: the paper's arm, ur5, panda (no fingers) and a 30-link chain",
-    )
-    p.add_argument("--no-plots", action="store_true", help="do not write the figures")
-    p.add_argument(
-        "--t-range", type=_time_range, metavar="T0,T1", help="the figures' time panels over [T0, T1] s (default: all)"
-    )
-    p.add_argument("--show", action="store_true", help="also open the figures in a window (where a display exists)")
-    p.add_argument(
-        "--format", choices=("png", "pdf", "svg"), default="png", help="file format of the figures (default png)"
-    )
-    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors and warnings")
-    p.add_argument("--html", action="store_true", help="also write OUT/animation.html, a self-contained 3-D replay")
-    p.add_argument(
-        "--report",
-        action="store_true",
-        help="also write OUT/report.html: table, metrics, figures, 3-D replay, configuration, in one offline page",
-    )
-    p.add_argument("--view", action="store_true", help="replay the run live in meshcat (127.0.0.1) until Ctrl-C")
-    p.add_argument("--speed", type=_positive, default=1.0, help="--view replay speed, 1 = real time (default 1)")
-    p.add_argument(
-        "--host",
-        metavar="ADDRESS",
-        help="--view listens on ADDRESS (e.g. 0.0.0.0: every interface) instead of 127.0.0.1 (this machine alone)",
-    )
-    p.add_argument("--view-loops", type=int, default=None, help=argparse.SUPPRESS)  # tests: stop after N replays
-    return p
+    return add_arguments(p)
 
 
-def _gain(values: tuple[float, ...] | None, name: str, n: int) -> float | tuple[float, ...] | None:
-    if values is None:
-        return None
+def _per_joint(
+    values: tuple[float, ...] | str | None, name: str, n: int, positive: bool = False
+) -> float | tuple[float, ...] | str | None:
+    """An option of one value or one per joint (``--kd``, ``--armature``), as the scenario holds
+    it (one value as a number); a word (``urdf``) as it is."""
+    if values is None or isinstance(values, str):
+        return values
     if len(values) not in (1, n):
         raise UsageError(f"--{name} has {len(values)} values for {n} joints; give one value or {n}")
-    if any(x <= 0 for x in values):
+    if positive and any(x <= 0 for x in values):
         raise UsageError(f"--{name} must be positive, got {','.join(map(str, values))}")
     return values[0] if len(values) == 1 else values
 
 
-def _switching(values: tuple[float, ...] | None, n: int) -> float | tuple[float, ...] | None:
-    if values is None:
-        return None
-    if len(values) not in (1, n):
-        raise UsageError(f"--switching has {len(values)} values for {n} joints; give one value or {n}")
-    return values[0] if len(values) == 1 else values
+def _gain(values: tuple[float, ...] | None, name: str, n: int) -> float | tuple[float, ...] | str | None:
+    return _per_joint(values, name, n, positive=True)
 
 
 def _configuration(
@@ -408,24 +124,27 @@ def configure(
         frame=args.frame,
         kd=_gain(args.kd, "kd", n),
         lam=_gain(args.lam, "lambda", n),
+        offset=_per_joint(getattr(args, "offset", None), "offset", n),
         dt=args.dt,
         duration=args.duration,
         ordering=args.ordering,
         sampled=args.sampled,
         gamma=None if args.gamma is None else (args.gamma[0] if len(args.gamma) == 1 else args.gamma),
-        switching=_switching(args.switching, n),
+        switching=_per_joint(args.switching, "switching", n),
         boundary=_gain(args.boundary, "boundary", n),
         payload=None if payload is None else payload[0],
         payload_frame=None if payload is None else payload[1],
         model_error=args.model_error,
         seed=args.seed,
+        model_error_seed=getattr(args, "model_error_seed", None),
+        noise_seed=getattr(args, "noise_seed", None),
         plant=None if args.plant is None else _plant_path(args.plant),
         friction=args.friction,
-        torque_limit=None if args.torque_limit is None else _gain_or_word(args.torque_limit, "torque-limit", n),
+        torque_limit=_gain(args.torque_limit, "torque-limit", n),
         noise=args.noise,
         control_rate=args.control_rate,
         max_steps=args.max_steps,
-        armature=_armature(args.armature, n),
+        armature=_per_joint(args.armature, "armature", n),
     )
     if args.dt is None and base is None:
         scenario = scenario.with_(dt=stable_step(robot, scenario, controllers))
@@ -456,14 +175,6 @@ def configure(
     return scenario
 
 
-def _armature(values: tuple[float, ...] | None, n: int) -> float | tuple[float, ...] | None:
-    if values is None:
-        return None
-    if len(values) not in (1, n):
-        raise UsageError(f"--armature has {len(values)} values for {n} joints; give one value or {n}")
-    return values[0] if len(values) == 1 else values
-
-
 PER_JOINT = {"kd": ("kd", "--kd"), "lam": ("lam", "--lambda"), "torque_limit": ("torque_limit", "--torque-limit")}
 """Scenario fields holding one value or one per joint: the option (attribute, name) that overrides
 each; ``offset`` has no option."""
@@ -488,10 +199,6 @@ def _plant_path(text: str) -> str:
     stock robot name as given."""
     path = Path(text)
     return str(path.resolve()) if path.exists() else text
-
-
-def _gain_or_word(values, name: str, n: int):
-    return values if isinstance(values, str) else _gain(values, name, n)
 
 
 def _first_line(exc: BaseException) -> str:
@@ -540,64 +247,52 @@ def _given(argv: Sequence[str]) -> set[str]:
 
 
 def apply_scenario_file(args: argparse.Namespace, parser: argparse.ArgumentParser, given: set[str]) -> None:
-    """Fill the options not ``given`` on the command line from ``args.scenario`` (a TOML table
-    of CLI option names, e.g. ``kd = 9``, ``lambda = [12, 12, 12]``, ``start = "0,0.5,1"``)."""
+    """Fill the options not ``given`` on the command line from ``args.scenario``: a TOML table of
+    settings (:data:`gvc_pin.settings.SETTINGS`) by their CLI names (``kd = 9``, ``lambda = [12,
+    12, 12]``, ``start = "0,0.5,1"``) or their Scenario fields (``lam``, ``t_f``, ``offset``: a
+    packaged robot's scenario file), each checked as its option is."""
     if args.scenario is None:
         return
     path = args.scenario
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        import tomli as tomllib
     if path.exists() and not path.is_dir():
         try:
             check_input_file(path, "TOML file of options")  # not a device or a FIFO, not huge
         except ValueError as exc:
             raise UsageError(f"--scenario {exc}") from None
     try:
-        table = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise UsageError(f"--scenario {path}: no such file; give a TOML file of options") from None
-    except IsADirectoryError:
-        raise UsageError(f"--scenario {path}: is a directory; give a TOML file of options") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise UsageError(f"--scenario {path}: not valid TOML ({exc}); fix the file") from None
-    except (RecursionError, MemoryError) as exc:  # e.g. 100000 nested arrays
-        raise UsageError(
-            f"--scenario {path}: not readable ({type(exc).__name__}: nested too deep or too large); fix the file"
-        ) from None
-    skip = ("help", "scenario", "list_robots", "list_trajectories", "bench_scaling", "bench_batch", "view_loops")
-    actions = {a.dest: a for a in parser._actions if a.dest not in skip}
-    by_name = {next((s[2:] for s in a.option_strings if s.startswith("--")), a.dest): a for a in actions.values()}
+        table = load_toml(path, "a TOML file of options", error_names=True)
+    except ValueError as exc:
+        raise UsageError(f"--scenario {exc}") from None
     for key, value in table.items():
-        action = by_name.get(key.replace("_", "-")) or by_name.get(key)
-        if action is None:
-            close = get_close_matches(key, list(by_name), n=3)
+        s = in_file(key, FILE_ROLES)
+        if s is None:
+            close = get_close_matches(key, file_keys(FILE_ROLES), n=3)
             hint = f"did you mean {', '.join(close)}? " if close else ""
             raise UsageError(f"--scenario {path}: unknown option {key!r}; {hint}use the CLI option names")
-        if action.dest in given:
-            continue  # the command line wins
-        if isinstance(value, dict):  # an inline table: trajectory = {kind = ..., ...}
-            if action.dest != "trajectory":
-                raise UsageError(f"--scenario {path}: {key} is a table; give a value (tables are for trajectory)")
-            try:
-                setattr(args, action.dest, trajectory_table(value, path.resolve().parent))
-            except ValueError as exc:
-                raise UsageError(f"--scenario {path}: trajectory: {exc}") from None
-            continue
-        if action.nargs == 0:  # a flag: --sampled, --no-plots, --quiet, ...
-            if not isinstance(value, bool):
-                raise UsageError(f"--scenario {path}: {key} must be true or false, got {value!r}")
-            setattr(args, action.dest, value)
-            continue
-        text = ",".join(map(str, value)) if isinstance(value, list) else str(value)
-        try:
-            converted = action.type(text) if action.type else text
-        except argparse.ArgumentTypeError as exc:
-            raise UsageError(f"--scenario {path}: {key}: {exc}") from None
-        if action.choices is not None and converted not in action.choices:
-            raise UsageError(f"--scenario {path}: {key} = {value!r}; choose one of {', '.join(action.choices)}")
-        setattr(args, action.dest, converted)
+        if s.name not in given:  # the command line wins
+            setattr(args, s.name, _file_value(s, key, value, path))
+
+
+FILE_ROLES: tuple[Role, ...] = ("run", "output")
+"""The settings a ``--scenario`` file may give (not the commands: --list-robots, --bench-batch, ...)."""
+
+
+def _file_value(s: Setting, key: str, value: Any, path: Path) -> Any:
+    """A ``--scenario`` file's value of a setting, or a UsageError in gvc-sim's words."""
+    try:
+        return value_of(s, value, path.resolve().parent)
+    except SettingError as exc:
+        if exc.problem == "flag":
+            raise UsageError(f"--scenario {path}: {key} must be true or false, got {value!r}") from None
+        if exc.problem == "table" and str(exc):
+            raise UsageError(f"--scenario {path}: trajectory: {exc}") from None
+        if exc.problem == "table":
+            raise UsageError(f"--scenario {path}: {key} is a table; give a value (tables are for trajectory)") from None
+        if exc.problem == "choice":
+            raise UsageError(
+                f"--scenario {path}: {key} = {value!r}; choose one of {', '.join(s.choices or ())}"
+            ) from None
+        raise UsageError(f"--scenario {path}: {key}: {exc}") from None
 
 
 def list_robots() -> str:
@@ -932,7 +627,7 @@ def _prepare(args, parser, argv) -> tuple[Robot, Scenario, tuple[str, ...]]:
     if args.robot is not None and not str(args.robot).strip():
         raise UsageError("the ROBOT argument is empty; give a URDF file or a stock robot name")
     lock = args.lock if args.lock is not None or record is None else record.lock
-    robot = load_robot(args.robot or record.robot_path(), lock=lock or ())
+    robot = load_robot(args.robot or (record.robot_path() if record is not None else ""), lock=lock or ())
     if record is not None:
         for warning in record.warnings(check_robot=args.robot is None):
             warn(warning)

@@ -226,7 +226,8 @@ class RunRecord:
         plant, plant_sha = self.scenario.plant, self.doc.get("plant_sha256")
         if plant and isinstance(plant_sha, str) and sha256(plant) not in (None, plant_sha):
             out.append(f"the plant {plant} has changed since the run (its SHA-256 differs); results may differ")
-        motion = self.doc.get("trajectory") if isinstance(self.doc.get("trajectory"), dict) else {}
+        recorded_motion = self.doc.get("trajectory")
+        motion: dict[str, Any] = recorded_motion if isinstance(recorded_motion, dict) else {}
         for key, digest, effect in (
             ("file", "sha256", "results may differ"),  # a CSV of samples: the motion is read from it
             ("source", "source_sha256", "the run repeats the motion recorded in the summary"),  # a TOML file

@@ -9,45 +9,27 @@ Each is off by default, and a scenario with all of them off is the nominal run, 
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, fields, replace
 from difflib import get_close_matches
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
 
 from . import plant as plants
 from .controllers import PAPER_CONTROLLERS, Controller, make_controller
-from .gvc import ORDERINGS, Ordering
+from .gvc import Ordering
 from .robot import PACKAGED, Robot, is_paper_arm, joint_of_velocity
+from .settings import check_field
 from .simulate import MAX_STEPS, Conditions, SimulationResult, simulate
 from .taskspace import task_frame, with_task_space
-from .trajectories import Quintic, Trajectory, make_trajectory, sample, trajectory_table
+from .trajectories import Quintic, Trajectory, make_trajectory, sample
 
 RECORD_DT = 0.005
 """Default spacing of the recorded steps (the paper's step): every round(0.005 / dt)-th step."""
 
 Gain = float | tuple[float, ...]
-
-
-def _number(key: str, v: Any, positive: bool = False, minimum: float | None = None) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise ValueError(f"{key} must be a finite number, got {v!r}")
-    if positive and not v > 0:
-        raise ValueError(f"{key} must be positive, got {v!r}")
-    if minimum is not None and v < minimum:
-        raise ValueError(f"{key} must be >= {minimum:g}, got {v!r}")
-    return float(v)
-
-
-def _numbers(key: str, v: Any, positive: bool = False, minimum: float | None = None) -> Gain:
-    if isinstance(v, list | tuple):
-        if not v:
-            raise ValueError(f"{key} is an empty list; give a number or a list of numbers")
-        return tuple(_number(key, x, positive, minimum) for x in v)
-    return _number(key, v, positive, minimum)
 
 
 def _known_fields(d: dict[str, Any]) -> None:
@@ -113,6 +95,10 @@ class Scenario:
     armature: Gain | None = None
     trajectory: dict[str, Any] | None = None
     frame: str | None = None
+    model_error_seed: int | None = None
+    noise_seed: int | None = None
+
+    _motions: ClassVar[dict[int, tuple[pin.Model, Trajectory]]]  # set per instance (the memo below), no field
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_motions", {})  # make_trajectory's memo: id(model) -> (model, motion)
@@ -146,65 +132,7 @@ class Scenario:
         missing = sorted({"start", "goal"} - set(d))
         if missing:
             raise ValueError(f"the scenario lacks {', '.join(missing)}")
-        values: dict[str, Any] = {}
-        for k, v in d.items():
-            if k in ("start", "goal"):
-                if not isinstance(v, list | tuple) or not v:
-                    raise ValueError(f"{k} must be a list of numbers, got {v!r}")
-                values[k] = tuple(_number(k, x) for x in v)
-            elif k in ("t_f", "duration", "dt"):
-                values[k] = _number(k, v, positive=True)
-            elif k in ("kd", "lam", "gamma", "torque_limit", "switching", "boundary") and v is None and k != "lam":
-                values[k] = None
-            elif k == "torque_limit" and v == "urdf":
-                values[k] = "urdf"
-            elif k in ("kd", "lam", "torque_limit"):
-                values[k] = _numbers(k, v, positive=True)
-            elif k in ("offset",):
-                values[k] = _numbers(k, v)
-            elif k in ("gamma", "switching"):
-                values[k] = _numbers(k, v, minimum=0.0)
-            elif k == "armature":
-                values[k] = None if v is None else _numbers(k, v, minimum=0.0)
-            elif k == "boundary":
-                values[k] = _numbers(k, v, positive=True)
-            elif k in ("payload", "model_error"):
-                values[k] = _number(k, v, minimum=0.0)
-            elif k == "friction":  # (viscous, Coulomb), each one number or one per joint
-                if not isinstance(v, list | tuple) or len(v) != 2:
-                    raise ValueError(
-                        f"friction must be a list of two (viscous, Coulomb), each a number >= 0 or a list of one "
-                        f"per joint, got {v!r}"
-                    )
-                values[k] = tuple(_numbers(k, x, minimum=0.0) for x in v)
-            elif k == "noise":
-                pair = _numbers(k, v, minimum=0.0)
-                if not isinstance(pair, tuple) or len(pair) != 2:
-                    raise ValueError(f"{k} must be a list of two numbers >= 0, got {v!r}")
-                values[k] = pair
-            elif k == "control_rate":
-                values[k] = None if v is None else _number(k, v, positive=True)
-            elif k in ("seed", "record_every", "max_steps"):
-                if v is None and k == "record_every":
-                    values[k] = None
-                    continue
-                if isinstance(v, bool) or not isinstance(v, int) or v < (0 if k == "seed" else 1):
-                    raise ValueError(f"{k} must be a whole number{' >= 1' if k != 'seed' else ' >= 0'}, got {v!r}")
-                values[k] = v
-            elif k == "ordering":
-                if v not in ORDERINGS:
-                    raise ValueError(f"ordering must be one of {', '.join(ORDERINGS)}, got {v!r}")
-                values[k] = v
-            elif k == "sampled":
-                if not isinstance(v, bool):
-                    raise ValueError(f"sampled must be true or false, got {v!r}")
-                values[k] = v
-            elif k == "trajectory":
-                values[k] = None if v is None else trajectory_table(v)
-            elif k in ("payload_frame", "plant", "frame"):
-                if v is not None and not isinstance(v, str):
-                    raise ValueError(f"{k} must be a string, got {v!r}")
-                values[k] = v
+        values = {k: check_field(k, v) for k, v in d.items()}
         n = len(values["start"])
         if len(values["goal"]) != n:
             raise ValueError(f"start has {n} values and goal {len(values['goal'])}; give the same number")
@@ -282,7 +210,7 @@ class Scenario:
             other = self.on(load(self.plant, lock=robot.locked))
             p = plants.from_model(robot.model, other.model, self.plant)
         if self.model_error > 0:
-            p = plants.perturbed(p, self.model_error, self.seed)
+            p = plants.perturbed(p, self.model_error, self.plant_seed)
         if self.payload > 0:
             p = plants.with_payload(p, self.payload, self.payload_frame)
         if self.has_friction():
@@ -339,7 +267,17 @@ class Scenario:
                 "noise needs a control rate: a noisy law evaluated at every RK4 stage is meaningless; "
                 "give control_rate (or sampled)"
             )
-        return Conditions(self.torque_limits(model), self.noise[0], self.noise[1], self.seed, every)
+        return Conditions(self.torque_limits(model), self.noise[0], self.noise[1], self.sensor_seed, every)
+
+    @property
+    def plant_seed(self) -> int:
+        """The seed of the plant's model error: ``model_error_seed``, else ``seed``."""
+        return self.seed if self.model_error_seed is None else self.model_error_seed
+
+    @property
+    def sensor_seed(self) -> int:
+        """The seed of the sensor noise: ``noise_seed``, else ``seed``."""
+        return self.seed if self.noise_seed is None else self.noise_seed
 
     def recording(self) -> int:
         """Every how many RK4 steps a row is recorded."""
@@ -364,7 +302,7 @@ class Scenario:
         if self.plant:
             parts.append(f"plant {self.plant}")
         if self.model_error:
-            parts.append(f"model error ±{self.model_error:g} % (seed {self.seed})")
+            parts.append(f"model error ±{self.model_error:g} % (seed {self.plant_seed})")
         if self.payload:
             parts.append(f"payload {self.payload:g} kg" + (f" at {self.payload_frame}" if self.payload_frame else ""))
         if self.has_friction():
@@ -373,7 +311,7 @@ class Scenario:
             lim = self.torque_limit
             parts.append("|τ| ≤ URDF effort" if lim == "urdf" else f"|τ| ≤ {_fmt(lim)} N m")
         if any(self.noise):
-            parts.append(f"noise {self.noise[0]:g} rad, {self.noise[1]:g} rad/s (seed {self.seed})")
+            parts.append(f"noise {self.noise[0]:g} rad, {self.noise[1]:g} rad/s (seed {self.sensor_seed})")
         if self.control_rate:
             parts.append(f"control at {self.control_rate:g} Hz")
         if self.armature is not None:
@@ -381,7 +319,7 @@ class Scenario:
         return ", ".join(parts)
 
 
-OPTIONAL_FIELDS = ("trajectory", "frame")
+OPTIONAL_FIELDS = ("trajectory", "frame", "model_error_seed", "noise_seed")
 """Fields :meth:`Scenario.as_dict` leaves out when unset (summary.json files of older runs lack them)."""
 
 

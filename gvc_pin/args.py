@@ -17,6 +17,10 @@ from .controllers import resolve
 from .trajectories import trajectory_table
 
 
+class UsageError(ValueError):
+    """A bad option: one line naming the option and the fix."""
+
+
 class OneLineParser(argparse.ArgumentParser):
     """argparse with errors in one line (exit 2, no usage dump); comma lists of negative numbers are values."""
 

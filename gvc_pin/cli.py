@@ -18,7 +18,10 @@ import numpy as np
 from tqdm import tqdm
 
 from . import args as args_
-from .controllers import PAPER_CONTROLLERS, controller_class, describe
+from .args import UsageError
+from .configure import configure as configure_scenario
+from .configure import warn
+from .controllers import PAPER_CONTROLLERS, describe
 from .metrics import METRICS, SYMBOLS, metrics
 from .results import human_size, read_summary, write_results
 from .robot import (
@@ -31,7 +34,7 @@ from .robot import (
     list_stock_robots,
     load_robot,
 )
-from .scenario import Scenario, default_scenario, from_coordinates, lightest_mode, run, stable_step, step_limit
+from .scenario import Scenario, lightest_mode, run
 from .settings import Role, Setting, SettingError, add_arguments, file_keys, in_file, load_toml, value_of
 from .simulate import SimulationDiverged, SimulationResult, time_grid
 from .taskspace import task_frame
@@ -39,10 +42,6 @@ from .trajectories import describe as describe_trajectories
 from .trajectories import trajectory_class
 
 REPORT_TIMES = (0.5, 1.0, 1.5, 2.0, 3.0)
-
-
-class UsageError(ValueError):
-    """A bad option: one line naming the option and the fix."""
 
 
 # the argparse types live in gvc_pin.args; their old names here keep working
@@ -63,39 +62,6 @@ def build_parser() -> argparse.ArgumentParser:
     return add_arguments(p)
 
 
-def _per_joint(
-    values: tuple[float, ...] | str | None, name: str, n: int, positive: bool = False
-) -> float | tuple[float, ...] | str | None:
-    """An option of one value or one per joint (``--kd``, ``--armature``), as the scenario holds
-    it (one value as a number); a word (``urdf``) as it is."""
-    if values is None or isinstance(values, str):
-        return values
-    if len(values) not in (1, n):
-        raise UsageError(f"--{name} has {len(values)} values for {n} joints; give one value or {n}")
-    if positive and any(x <= 0 for x in values):
-        raise UsageError(f"--{name} must be positive, got {','.join(map(str, values))}")
-    return values[0] if len(values) == 1 else values
-
-
-def _gain(values: tuple[float, ...] | None, name: str, n: int) -> float | tuple[float, ...] | str | None:
-    return _per_joint(values, name, n, positive=True)
-
-
-def _configuration(
-    values: tuple[float, ...] | None, name: str, robot: Robot, note: Callable[[str], None] | None = None
-) -> tuple[float, ...] | None:
-    if values is None:
-        return None
-    if len(values) != robot.nv:
-        raise UsageError(
-            f"--{name} has {len(values)} values for the {robot.nv} joint coordinates of {robot.name} "
-            f"({', '.join(robot.joint_names)}); give {robot.nv}"
-        )
-    for warning in check_configuration(robot.model, values, f"--{name}"):
-        (note or warn)(warning)
-    return tuple(from_coordinates(robot.model, values).tolist())
-
-
 def configure(
     args: argparse.Namespace,
     robot: Robot,
@@ -103,76 +69,8 @@ def configure(
     controllers: tuple[str, ...] = PAPER_CONTROLLERS,
     note: Callable[[str], None] | None = None,
 ) -> Scenario:
-    """The scenario of a command line: ``base`` (default: the robot's) with the options given;
-    its warnings go to ``note`` (default: a ``gvc-sim: warning:`` line on stderr).
-
-    Without ``--dt`` (and without a recorded run) the step is the paper's 0.005 s, made smaller
-    when the arm, the gains and the chosen controllers need it
-    (:func:`gvc_pin.scenario.stable_dt`; never for the paper's arm and gains). A ``--dt`` beyond
-    the closed loop's RK4 stability limit (:func:`gvc_pin.scenario.stability_limit`) is kept, with a
-    warning naming the limit and what sets it."""
-    n = robot.nv
-    payload = getattr(args, "payload", None)
-    record_every = args.record_every
-    if args.record_dt is not None and record_every is None:
-        record_every = -1  # resolved below, once dt is known
-    scenario = (base or default_scenario(robot, controllers)).with_(
-        start=_configuration(args.start, "start", robot, note),
-        goal=_configuration(args.goal, "goal", robot, note),
-        t_f=args.t_f,
-        trajectory=args.trajectory,
-        frame=args.frame,
-        kd=_gain(args.kd, "kd", n),
-        lam=_gain(args.lam, "lambda", n),
-        offset=_per_joint(getattr(args, "offset", None), "offset", n),
-        dt=args.dt,
-        duration=args.duration,
-        ordering=args.ordering,
-        sampled=args.sampled,
-        gamma=None if args.gamma is None else (args.gamma[0] if len(args.gamma) == 1 else args.gamma),
-        switching=_per_joint(args.switching, "switching", n),
-        boundary=_gain(args.boundary, "boundary", n),
-        payload=None if payload is None else payload[0],
-        payload_frame=None if payload is None else payload[1],
-        model_error=args.model_error,
-        seed=args.seed,
-        model_error_seed=getattr(args, "model_error_seed", None),
-        noise_seed=getattr(args, "noise_seed", None),
-        plant=None if args.plant is None else _plant_path(args.plant),
-        friction=args.friction,
-        torque_limit=_gain(args.torque_limit, "torque-limit", n),
-        noise=args.noise,
-        control_rate=args.control_rate,
-        max_steps=args.max_steps,
-        armature=_per_joint(args.armature, "armature", n),
-    )
-    if args.dt is None and base is None:
-        scenario = scenario.with_(dt=stable_step(robot, scenario, controllers))
-    elif args.dt is None and (args.kd is not None or args.lam is not None or args.controller is not None):
-        # a recorded run with new gains or controllers: its step, shortened if they need it, never lengthened
-        stable = stable_step(robot, scenario.with_(dt=Scenario.dt), controllers)
-        scenario = scenario.with_(dt=min(scenario.dt, stable))
-    elif args.dt is not None:
-        limit, cause = step_limit(robot, scenario, controllers)
-        if args.dt > limit:
-            (note or warn)(
-                f"--dt {args.dt:g} is beyond the RK4 stability limit of this closed loop: stable steps are below "
-                f"{limit:.3g} s, set by {cause}; the run may diverge (lower --dt or the gains)"
-            )
-    if args.dt is not None and args.duration is None and args.dt > scenario.duration:
-        raise UsageError(
-            f"--dt {args.dt:g} is longer than the duration {scenario.duration:g} s; give --dt <= --duration"
-        )
-    if args.gamma is not None and not any("gamma" in controller_class(c).options for c in controllers):
-        (note or warn)(
-            f"--gamma sets the adaptation of the adaptive laws and none of {', '.join(controllers)} adapts; "
-            "it has no effect (add --controller adaptive or leave --gamma out)"
-        )
-    if record_every == -1:
-        record_every = max(1, round(args.record_dt / scenario.dt))
-    if record_every is not None:
-        scenario = scenario.with_(record_every=record_every)
-    return scenario
+    """The scenario of a command line (:func:`gvc_pin.configure.configure` of its options)."""
+    return configure_scenario(args, robot, base, controllers, note)
 
 
 PER_JOINT = {"kd": ("kd", "--kd"), "lam": ("lam", "--lambda"), "torque_limit": ("torque_limit", "--torque-limit")}
@@ -194,21 +92,9 @@ def recorded_lengths(scenario: Scenario, n: int, args: argparse.Namespace, where
             )
 
 
-def _plant_path(text: str) -> str:
-    """The ``--plant`` file as an absolute path (so that ``--from`` finds it from anywhere), or a
-    stock robot name as given."""
-    path = Path(text)
-    return str(path.resolve()) if path.exists() else text
-
-
 def _first_line(exc: BaseException) -> str:
     text = str(exc).strip()
     return text.splitlines()[0] if text else type(exc).__name__
-
-
-def warn(message: str) -> None:
-    """A warning on stderr, one line."""
-    print(f"gvc-sim: warning: {message}", file=sys.stderr)
 
 
 OPTION_OF = {

@@ -278,6 +278,7 @@ SETTINGS: tuple[Setting, ...] = (
         check=_text,
         field="frame",
         metavar="NAME",
+        **_BATCH,
     ),
     Setting(
         "from_",

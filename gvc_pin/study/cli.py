@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .. import __version__
-from ..cli import OneLineParser, whole_number
+from ..args import OneLineParser, whole_number
 from .execute import CONNECT_TIMEOUT, SURVEY, check, default_workers, estimate, execute, resolution, survey
 from .spec import MAX_RUNS, StudyError, bounded, read
 

@@ -1,4 +1,4 @@
-"""One run of a study, in-process: gvc-sim's options -> robot, scenario, controllers -> rows.
+"""One run of a study, in-process: its settings -> robot, scenario, controllers -> rows.
 
 :func:`run_points` is the one place a study runs simulations; :func:`run_chunk` is the task
 sent to a worker process (local or Dask). The runs of a chunk that can share a batch (same
@@ -15,24 +15,26 @@ import json
 import math
 import warnings
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import replace
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
+from ..args import OneLineParser
 from ..batch import can_batch, simulate_batch
-from ..cli import build_parser, configure
+from ..configure import configure
 from ..controllers import PAPER_CONTROLLERS, Controller
 from ..metrics import metrics
 from ..plant import Plant
 from ..robot import Robot, ValidationWarning, load_robot
 from ..scenario import Scenario, controllers_of, run
+from ..settings import add_arguments, batch_fields, batch_keys, defaults
 from ..simulate import SimulationDiverged, time_grid
 from ..taskspace import task_frame, with_task_space
-from .spec import Point, to_argv
+from .spec import Point, run_settings, setting_value
 
 STATUSES = ("ok", "diverged", "refused")
 
@@ -46,20 +48,30 @@ class Infeasible(ValueError):
     longer than the run): a ``refused`` row, never a reason to stop the study."""
 
 
-@cache
-def _parser() -> argparse.ArgumentParser:
-    parser = build_parser()
+class _Parser(OneLineParser):
+    """gvc-sim's parser whose errors are ValueErrors (not argparse's exit)."""
 
-    def error(message: str) -> None:  # a ValueError instead of argparse's exit
+    def error(self, message: str) -> NoReturn:
         raise _Refused(message)
 
-    parser.error = error
-    return parser
+
+@cache
+def _parser() -> argparse.ArgumentParser:
+    return add_arguments(_Parser(prog="gvc-sim"))
 
 
 def parse(argv: list[str]) -> argparse.Namespace:
     """gvc-sim's parse of a command line; a bad option raises ValueError (not SystemExit)."""
     return _parser().parse_args(argv)
+
+
+def settings_of(options: Mapping[str, Any]) -> dict[str, Any]:
+    """The settings (by name, every other at its default) of a study point's options (by CLI
+    name), each value checked by the schema: ValueError in gvc-sim's words otherwise."""
+    values = defaults()
+    for key in sorted(options, key=lambda k: k != "robot"):  # ROBOT first, as on gvc-sim's command line
+        values[run_settings()[key].name] = setting_value(key, options[key])
+    return values
 
 
 @cache
@@ -75,22 +87,26 @@ def _chosen(value: Any) -> tuple[str, ...]:
     return PAPER_CONTROLLERS if value is None else tuple(value)
 
 
-def prepare(argv: list[str], note: Callable[[str], None] | None = None) -> tuple[Robot, Scenario, tuple[str, ...]]:
-    """(robot, scenario, controllers) of a gvc-sim command line, as ``gvc-sim`` would run it;
-    raises ValueError with gvc-sim's message for a bad option, :class:`Infeasible` for valid
-    values whose run cannot be made. ``note`` receives gvc-sim's warnings (default: dropped)."""
-    return configured(parse(argv), note)
+def prepare(
+    options: Mapping[str, Any] | list[str], note: Callable[[str], None] | None = None
+) -> tuple[Robot, Scenario, tuple[str, ...]]:
+    """(robot, scenario, controllers) of a point's options (by CLI name; or a gvc-sim command
+    line), as ``gvc-sim`` would run them; raises ValueError with gvc-sim's message for a bad
+    option, :class:`Infeasible` for valid values whose run cannot be made. ``note`` receives
+    gvc-sim's warnings (default: dropped)."""
+    return configured(vars(parse(options)) if isinstance(options, list) else settings_of(options), note)
 
 
 def configured(
-    args: argparse.Namespace, note: Callable[[str], None] | None = None
+    values: Mapping[str, Any] | argparse.Namespace, note: Callable[[str], None] | None = None
 ) -> tuple[Robot, Scenario, tuple[str, ...]]:
-    """:func:`prepare` of parsed options."""
-    if args.robot is None:
+    """:func:`prepare` of checked settings (by name)."""
+    v = vars(values) if isinstance(values, argparse.Namespace) else values
+    if v.get("robot") is None:
         raise ValueError("no robot; give robot = FILE.urdf or a stock robot name in [base] or an axis")
-    robot = robot_of(args.robot, tuple(args.lock or ()))
-    chosen = _chosen(args.controller)
-    scenario = configure(args, robot, None, chosen, note=note or (lambda _: None))
+    robot = robot_of(v["robot"], tuple(v.get("lock") or ()))
+    chosen = _chosen(v.get("controller"))
+    scenario = configure(v, robot, None, chosen, note=note or (lambda _: None))
     robot = scenario.on(robot)  # the armature, in the model the controllers and the plant start from
     scenario.conditions(robot.model)  # every condition checked, as gvc-sim does before a run
     try:
@@ -133,36 +149,22 @@ def plant_key(scenario: Scenario) -> tuple:
     """The plant's conditions (another URDF, model error and its seed, payload, friction): runs
     with equal keys integrate one plant."""
     s = scenario
-    return (s.plant, s.model_error, s.seed if s.model_error > 0 else None, s.payload, s.payload_frame, s.friction)
+    return (s.plant, s.model_error, s.plant_seed if s.model_error > 0 else None, s.payload, s.payload_frame, s.friction)
 
 
 def batch_key(robot: Robot, scenario: Scenario, controller: Controller) -> tuple:
-    """What runs must share to advance in one batch: the robot (its locked joints and armature:
-    the controllers' nominal model), the time grid (dt, duration, steps), the control rate, the
-    recording and the controller (class, ordering). Gains, start, goal, offset, motion, torque
-    limits, noise (with its seed) and the plant (model error, payload, friction, another URDF)
-    may differ: each run's plant is stepped by its own ABA inside the batched stage."""
-    s = scenario
-    return (
-        robot.source,
-        tuple(robot.locked),
-        s.armature,
-        s.dt,
-        s.duration,
-        s.max_steps,
-        s.control_every(),
-        s.recording(),
-        type(controller),
-        controller.ordering,
-    )
+    """What runs must share to advance in one batch: the robot (its locked joints), the
+    controller's class and every Scenario field whose setting is not ``batch`` in
+    :data:`gvc_pin.settings.SETTINGS` (the time grid, the control rate, the recording, the
+    ordering, the armature: the controllers' nominal model). Gains, start, goal, offset, motion,
+    torque limits, noise (with its seed) and the plant (model error, payload, friction, another
+    URDF) may differ: each run's plant is stepped by its own ABA inside the batched stage."""
+    fields = tuple(getattr(scenario, name) for name in batch_fields())
+    return (robot.source, tuple(robot.locked), *fields, type(controller))
 
 
-FREE_IN_A_BATCH = frozenset(
-    {"kd", "lambda", "start", "goal", "t-f", "trajectory", "offset", "torque-limit", "noise", "controller", "gamma"}
-    | {"switching", "boundary", "seed", "model-error", "payload", "payload-frame", "plant", "friction"}
-)
-"""gvc-sim options in which the runs of one batch may differ (the plant's conditions too; not the
-armature, which is in the controllers' model)."""
+FREE_IN_A_BATCH = batch_keys()
+"""Study options (CLI names) in which the runs of one batch may differ: the ``batch`` settings."""
 
 
 def plant_signature(options: dict[str, Any]) -> str:
@@ -254,17 +256,13 @@ def _alone(robot: Robot, scenario: Scenario, name: str, diagnostics: bool = True
 def _prepared(options: dict[str, Any], note: Callable[[str], None]):
     """(prepared, None) or (None, (the error, the controllers when the options named them))."""
     try:
-        args = parse(to_argv(options))
+        values = settings_of(options)
     except ValueError as exc:
         return None, (exc, ("",))
     try:
-        return configured(args, note), None
+        return configured(values, note), None
     except ValueError as exc:
-        try:
-            names = _chosen(args.controller)
-        except ValueError:
-            names = ("",)
-        return None, (exc, names)
+        return None, (exc, _chosen(values.get("controller")))
 
 
 def run_points(
@@ -347,4 +345,5 @@ __all__ = [
     "run_chunk",
     "run_point",
     "run_points",
+    "settings_of",
 ]

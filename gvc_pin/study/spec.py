@@ -17,48 +17,29 @@ kd = {low = 5, high = 15}   # uniform; log = true for log-uniform
 ordering = {choice = ["loduha-ravani", "jain-rodriguez"]}
 ```
 
-Values are checked with gvc-sim's own parser (:func:`gvc_pin.cli.build_parser`): an option
-takes what ``gvc-sim --OPTION VALUE`` takes, a list being the comma list.
+Keys are the run settings of :data:`gvc_pin.settings.SETTINGS` by their CLI names (or their
+Scenario fields: ``lam``, ``t_f``, ``offset``); each value is checked as the option's text is
+(:func:`gvc_pin.settings.value_of`): a setting takes what ``gvc-sim --OPTION VALUE`` takes, a
+list being the comma list.
 """
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from difflib import get_close_matches
-from functools import cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..cli import build_parser
+from ..settings import SETTINGS, Setting, SettingError, file_keys, in_file, load_toml, text_of, value_of
 from ..trajectories import inline_table
 from .subkeys import SubkeyError, expand, fold, split
 
 SECTIONS = ("base", "grid", "zip", "random")
-NOT_RUN_OPTIONS = (
-    "help",
-    "list-robots",
-    "list-trajectories",
-    "scenario",
-    "from",
-    "out",
-    "bench",
-    "bench-scaling",
-    "no-plots",
-    "format",
-    "quiet",
-    "html",
-    "view",
-    "host",
-    "speed",
-    "view-loops",
-)
-"""gvc-sim options that do not change a run's numbers (or point at another file of options)."""
 DISTRIBUTIONS = ("low/high", "integers", "choice")
 MAX_RUNS = 10_000_000
 """The most runs a study may have unless told otherwise (``gvc-study --max-runs``)."""
@@ -228,35 +209,44 @@ class Study:
     draws: int = 0
 
 
-@cache
-def run_options() -> dict[str, argparse.Action]:
-    """gvc-sim's run options, CLI name (``kd``, ``lambda``, ``robot``) -> argparse action."""
-    out = {}
-    for action in build_parser()._actions:
-        name = next((s[2:] for s in action.option_strings if s.startswith("--")), action.dest)
-        if name not in NOT_RUN_OPTIONS:
-            out[name] = action
-    return out
+def run_settings() -> dict[str, Setting]:
+    """The settings a study may give, by CLI name (``kd``, ``lambda``, ``robot``, ``t-f``)."""
+    return {s.key: s for s in SETTINGS if s.role == "run" and not s.hidden}
 
 
 def option_name(key: str, where: str) -> str:
-    """The CLI name of a study key (``model_error`` and ``model-error`` both work)."""
-    options = run_options()
+    """The CLI name of a study key (``model_error`` and ``model-error`` both work, and a
+    Scenario field: ``lam``)."""
     if split(key):  # trajectory.frequency: a key of a table-valued option
         return key
-    for name in (key, key.replace("_", "-")):
-        if name in options:
-            return name
-    if key in NOT_RUN_OPTIONS or key.replace("_", "-") in NOT_RUN_OPTIONS:
+    found = in_file(key, ("run",))
+    if found is not None:
+        return found.key
+    if in_file(key, ("output", "command")) is not None or key == "help":
         raise StudyError(f"[{where}] {key}: not a setting of a run; leave it out (gvc-study has its own --out)")
-    close = get_close_matches(key, list(options), n=3)
+    close = get_close_matches(key, file_keys(("run",)), n=3)
     hint = f"did you mean {', '.join(close)}? " if close else ""
     raise StudyError(f"[{where}] unknown option {key!r}; {hint}use gvc-sim's option names")
 
 
-def _number(value: Any, what: str) -> float:
+def setting_value(key: str, value: Any) -> Any:
+    """The value of a run's option (CLI name), checked by the schema; ValueError in gvc-sim's
+    words (``argument --kd: 'x' is not a number ...``) otherwise."""
+    s = run_settings()[key]
+    try:
+        return value_of(s, value)
+    except SettingError as exc:
+        if exc.problem == "flag":
+            raise StudyError(f"{key} must be true or false, got {value!r}") from None
+        choices = ", ".join(map(repr, s.choices or ()))
+        detail = f"invalid choice: {text_of(value)!r} (choose from {choices})" if exc.problem == "choice" else exc
+        raise StudyError(f"argument {s.spelled('cli')}: {detail}") from None
+
+
+def finite(value: Any, what: str, error: type[StudyError] = StudyError) -> float:
+    """A finite number (a boolean is not one), else ``error`` naming ``what``."""
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise StudyError(f"{what} must be a finite number, got {value!r}")
+        raise error(f"{what} must be a finite number, got {value!r}")
     return value
 
 
@@ -274,7 +264,7 @@ def _values(value: Any, where: str, key: str) -> list[Any]:
                 f"[{where}] {key} = {value!r}: a range is {{start = A, stop = B, num = N, log = false}}"
                 + (f"; unknown {', '.join(unknown)}" if unknown else f"; missing {', '.join(missing)}")
             )
-        a, b = _number(value["start"], f"[{where}] {key}.start"), _number(value["stop"], f"[{where}] {key}.stop")
+        a, b = finite(value["start"], f"[{where}] {key}.start"), finite(value["stop"], f"[{where}] {key}.stop")
         num, log = value["num"], value.get("log", False)
         if isinstance(num, bool) or not isinstance(num, int) or num < 1:
             raise StudyError(f"[{where}] {key}.num must be a positive integer, got {num!r}")
@@ -292,11 +282,12 @@ def _values(value: Any, where: str, key: str) -> list[Any]:
     return [value]  # one value: a constant axis
 
 
-def _table(doc: dict[str, Any], name: str) -> dict[str, Any]:
-    section = doc.get(name, {})
-    if not isinstance(section, dict):
-        raise StudyError(f"{name} must be a table [{name}], got {section!r}")
-    return section
+def section(doc: dict[str, Any], name: str, where: str | None = None, error: type[StudyError] = StudyError) -> dict:
+    """The table ``doc[name]`` (empty when absent), else ``error`` naming ``[where]``."""
+    value = doc.get(name, {})
+    if not isinstance(value, dict):
+        raise error(f"{where or name} must be a table [{where or name}], got {value!r}")
+    return value
 
 
 def _draw(spec: Any, rng: np.random.Generator, key: str) -> Any:
@@ -313,7 +304,7 @@ def _draw(spec: Any, rng: np.random.Generator, key: str) -> Any:
             raise StudyError(f"[random] {key}.integers must be [LOW, HIGH] (integers, both included)")
         return int(rng.integers(bounds[0], bounds[1], endpoint=True))
     if {"low", "high"} <= set(spec) <= {"low", "high", "log"}:
-        lo, hi = _number(spec["low"], f"[random] {key}.low"), _number(spec["high"], f"[random] {key}.high")
+        lo, hi = finite(spec["low"], f"[random] {key}.low"), finite(spec["high"], f"[random] {key}.high")
         log = spec.get("log", False)
         if not isinstance(log, bool) or hi < lo or (log and lo <= 0):
             raise StudyError(f"[random] {key}: need low <= high (> 0 with log = true) and log true or false")
@@ -339,16 +330,16 @@ def parse(doc: dict[str, Any], path: str | Path = "study.toml") -> Study:
         close = get_close_matches(unknown[0], SECTIONS, n=1)
         hint = f"did you mean [{close[0]}]? " if close else ""
         raise StudyError(f"unknown section or key {unknown[0]!r}; {hint}use {', '.join(f'[{s}]' for s in SECTIONS)}")
-    base = {option_name(k, "base"): v for k, v in _table(doc, "base").items()}
-    grid = {option_name(k, "grid"): _values(v, "grid", k) for k, v in expand(_table(doc, "grid"), "grid").items()}
-    zipped = {option_name(k, "zip"): _values(v, "zip", k) for k, v in expand(_table(doc, "zip"), "zip").items()}
+    base = {option_name(k, "base"): v for k, v in section(doc, "base").items()}
+    grid = {option_name(k, "grid"): _values(v, "grid", k) for k, v in expand(section(doc, "grid"), "grid").items()}
+    zipped = {option_name(k, "zip"): _values(v, "zip", k) for k, v in expand(section(doc, "zip"), "zip").items()}
     longest = max((len(v) for v in zipped.values()), default=1)
     zipped = {k: v * longest if len(v) == 1 else v for k, v in zipped.items()}  # one value goes with every point
     lengths = {len(v) for v in zipped.values()}
     if len(lengths) > 1:
         sizes = ", ".join(f"{k} {len(v)}" for k, v in zipped.items())
         raise StudyError(f"[zip] axes have different lengths ({sizes}); give them all the same length")
-    random = expand(dict(_table(doc, "random")), "random")
+    random = expand(dict(section(doc, "random")), "random")
     n, seed = random.pop("n", None), random.pop("seed", 0)
     drawn = {option_name(k, "random"): v for k, v in random.items()}
     if random and n is None:
@@ -366,7 +357,7 @@ def parse(doc: dict[str, Any], path: str | Path = "study.toml") -> Study:
     for key, spec in drawn.items():  # every distribution checked now, though draws are made when asked for
         _draw(spec, np.random.default_rng(0), key)
     # the run's seed goes to gvc-sim's --seed, when gvc-sim has one and the study sets none
-    pass_seed = "seed" in run_options() and not any("seed" in d for d in (base, grid, zipped, drawn))
+    pass_seed = not any("seed" in d for d in (base, grid, zipped, drawn))
     axes = tuple(k for k, v in [*grid.items(), *zipped.items()] if len({repr(x) for x in v}) > 1) + tuple(drawn)
     points = Points(base, grid, zipped, drawn, n, seed, pass_seed, axes, Path(path).resolve().parent)
     if len(points):
@@ -395,51 +386,34 @@ def bounded(study: Study, limit: int = MAX_RUNS) -> Study:
 
 def read(path: str | Path) -> Study:
     """Read and parse a study file; raises :class:`StudyError` with a one-line message."""
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        import tomli as tomllib
     p = Path(path)
     try:
-        doc = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise StudyError(f"{p}: no such file; give a study TOML file") from None
-    except IsADirectoryError:
-        raise StudyError(f"{p}: is a directory; give a study TOML file") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise StudyError(f"{p}: not valid TOML ({exc}); fix the file") from None
+        doc = load_toml(p, "a study TOML file")
+    except ValueError as exc:
+        raise StudyError(str(exc)) from None
     try:
         return parse(doc, p)
     except StudyError as exc:
         raise StudyError(f"{p}: {exc}") from None
 
 
-def _text(value: Any) -> str:
-    if isinstance(value, float):
-        return repr(value)
-    return str(value)
-
-
 def to_argv(options: dict[str, Any]) -> list[str]:
-    """The gvc-sim command line of a run's options (ROBOT first, lists as comma lists)."""
-    actions = run_options()
+    """The gvc-sim command line of a run's options (ROBOT first, lists as comma lists), e.g. to
+    repeat a study's run with gvc-sim; a study itself never parses it."""
     argv: list[str] = []
     for name, value in options.items():
-        action = actions[name]
-        if not action.option_strings:  # ROBOT
+        s = run_settings()[name]
+        if s.flags == ("robot",):
             argv.insert(0, str(value))
-        elif action.nargs == 0 or isinstance(action, argparse.BooleanOptionalAction):
+        elif s.is_flag:
             if not isinstance(value, bool):
                 raise StudyError(f"{name} must be true or false, got {value!r}")
-            if isinstance(action, argparse.BooleanOptionalAction):
+            if s.action == "boolean":
                 argv.append(f"--{name}" if value else f"--no-{name}")
             elif value:
                 argv.append(f"--{name}")
-        elif isinstance(value, dict):  # a table: trajectory = {kind = ..., ...}
-            argv.append(f"--{name}={inline_table(value)}")
         else:
-            text = ",".join(map(_text, value)) if isinstance(value, list) else _text(value)
-            argv.append(f"--{name}={text}")
+            argv.append(f"--{name}={text_of(value)}")
     return argv
 
 
@@ -453,6 +427,7 @@ __all__ = [
     "option_name",
     "parse",
     "read",
-    "run_options",
+    "run_settings",
+    "setting_value",
     "to_argv",
 ]

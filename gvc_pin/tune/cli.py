@@ -8,10 +8,10 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..cli import OneLineParser, whole_number
+from ..args import OneLineParser, whole_number
 from ..study.execute import default_workers
 from ..study.runner import prepare
-from ..study.spec import StudyError, to_argv
+from ..study.spec import StudyError
 from .evaluate import WorkerLost
 from .spec import Tune, TuneError, read
 
@@ -38,7 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
 def nv_of(options: dict) -> int:
     """The joint count of the base scenario (its robot loaded and every option checked)."""
     try:
-        robot, _, _ = prepare(to_argv({k: v for k, v in options.items()}))
+        robot, _, _ = prepare(dict(options))
     except ValueError as exc:
         raise TuneError(f"[base]: {exc}") from None
     return robot.nv
@@ -53,7 +53,7 @@ def check(tune: Tune) -> None:
             for draw in tune.draws:
                 options = tune.options(corner, draw, name)
                 try:
-                    prepare(to_argv(options))
+                    prepare(options)
                 except ValueError as exc:
                     where = ", ".join(f"{k} = {v:g}" for k, v in corner.items())
                     raise TuneError(f"{tune.path}: controller {name} at {where}: {exc}") from None

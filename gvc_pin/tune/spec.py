@@ -32,7 +32,8 @@ from pathlib import Path
 from typing import Any
 
 from ..metrics import METRICS
-from ..study.spec import StudyError, option_name
+from ..settings import load_toml
+from ..study.spec import StudyError, finite, option_name, section
 from ..study.spec import parse as parse_study
 
 TUNE_KEYS = ("controller", "trials", "seed", "objective", "constraints", "batch", "sampler", "storage")
@@ -132,13 +133,6 @@ class Tune:
         return out
 
 
-def _table(doc: dict[str, Any], key: str, where: str) -> dict[str, Any]:
-    value = doc.get(key, {})
-    if not isinstance(value, dict):
-        raise TuneError(f"{where} must be a table [{where}], got {value!r}")
-    return value
-
-
 def _whole(value: Any, what: str, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise TuneError(f"{what} must be a whole number >= {minimum}, got {value!r}")
@@ -146,9 +140,7 @@ def _whole(value: Any, what: str, minimum: int) -> int:
 
 
 def _finite(value: Any, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise TuneError(f"{what} must be a finite number, got {value!r}")
-    return float(value)
+    return float(finite(value, what, TuneError))
 
 
 def _names(value: Any, what: str) -> tuple[str, ...]:
@@ -260,9 +252,9 @@ def parse(doc: dict[str, Any], nv_of, path: str | Path = "tune.toml") -> Tune:
     unknown = sorted(set(doc) - {"base", "tune"})
     if unknown:
         raise TuneError(f"unknown section or key {unknown[0]!r}; use [base], [tune], [tune.space] and [tune.robust]")
-    tune = dict(_table(doc, "tune", "tune"))
-    space_table = _table(tune, "space", "tune.space")
-    robust_table = dict(_table(tune, "robust", "tune.robust"))
+    tune = dict(section(doc, "tune", "tune", TuneError))
+    space_table = section(tune, "space", "tune.space", TuneError)
+    robust_table = dict(section(tune, "robust", "tune.robust", TuneError))
     tune.pop("space", None)
     robust = tune.pop("robust", None) is not None
     bad = sorted(set(tune) - set(TUNE_KEYS))
@@ -273,7 +265,7 @@ def parse(doc: dict[str, Any], nv_of, path: str | Path = "tune.toml") -> Tune:
     for key in ("controller", "trials", "objective"):
         if key not in tune:
             raise TuneError(f"[tune] has no {key}; add it (see gvc-tune --help)")
-    base = _table(doc, "base", "base")
+    base = section(doc, "base", "base", TuneError)
     names = {option_name(k, "base"): v for k, v in base.items()}
     if "controller" in names:
         raise TuneError("[base] controller: the controllers to tune go in [tune] controller")
@@ -355,21 +347,11 @@ def parse(doc: dict[str, Any], nv_of, path: str | Path = "tune.toml") -> Tune:
 
 def read(path: str | Path, nv_of) -> Tune:
     """Read and parse a tuning file; raises :class:`TuneError` with a one-line message."""
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        import tomli as tomllib
     p = Path(path)
     try:
-        doc = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise TuneError(f"{p}: no such file; give a tuning TOML file") from None
-    except IsADirectoryError:
-        raise TuneError(f"{p}: is a directory; give a tuning TOML file") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise TuneError(f"{p}: not valid TOML ({exc}); fix the file") from None
-    except (RecursionError, MemoryError):
-        raise TuneError(f"{p}: not readable (nested too deep or too large); fix the file") from None
+        doc = load_toml(p, "a tuning TOML file")
+    except ValueError as exc:
+        raise TuneError(str(exc)) from None
     try:
         return parse(doc, nv_of, p)
     except StudyError as exc:

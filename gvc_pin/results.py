@@ -28,9 +28,9 @@ from pathlib import Path
 from typing import Any
 
 from .controllers import PAPER_CONTROLLERS, controller_class
-from .gvc import ORDERINGS
 from .robot import Robot, check_input_file
 from .scenario import Scenario
+from .settings import check_recorded, numbers
 from .simulate import SimulationResult, read_csv
 from .trajectories.registry import SOURCE_KEYS
 
@@ -258,9 +258,13 @@ def _check_scenario(p: Path, d: dict[str, Any]) -> None:
             f"{p}: bad scenario: {key} must be {want}, got {d[key]!r:.60}; give the summary.json of a run"
         )
 
-    for key in ("start", "goal"):
-        if key in d and not (isinstance(d[key], list) and d[key] and all(_is_number(x) for x in d[key])):
-            raise bad(key, "a list of numbers (finite, one per coordinate)")
+    def check(keys: tuple[str, ...]) -> None:  # the schema's check of each field, in the reader's words
+        for key in keys:
+            want = check_recorded(key, d[key]) if key in d else None
+            if want is not None:
+                raise bad(key, want)
+
+    check(("start", "goal"))
     if isinstance(d.get("start"), list) and isinstance(d.get("goal"), list) and len(d["start"]) != len(d["goal"]):
         raise ValueError(
             f"{p}: bad scenario: start has {len(d['start'])} coordinates and goal {len(d['goal'])}; "
@@ -273,12 +277,12 @@ def _check_scenario(p: Path, d: dict[str, Any]) -> None:
         value = d[key]
         if value is None and key == "kd":  # each controller's own default K_D
             continue
+        try:
+            numbers(key, value)  # the schema's check of a number or a list of them (its range comes later)
+        except ValueError:
+            raise bad(key, f"a number or a {'non-empty ' * isinstance(value, list)}list of finite numbers") from None
         if isinstance(value, list):
-            if not (value and all(_is_number(x) for x in value)):
-                raise bad(key, "a number or a non-empty list of finite numbers")
             lengths[key] = len(value)
-        elif not _is_number(value):
-            raise bad(key, "a number or a list of finite numbers")
     if len(set(lengths.values())) > 1:
         shown = ", ".join(f"{k} {n}" for k, n in lengths.items())
         raise ValueError(f"{p}: bad scenario: lists of different lengths ({shown}); give one value per joint")
@@ -287,13 +291,7 @@ def _check_scenario(p: Path, d: dict[str, Any]) -> None:
         raise ValueError(
             f"{p}: bad scenario: {max(lengths.values())} values per joint for {nq} coordinates; give one per joint"
         )
-    for key in ("t_f", "duration", "dt"):
-        if key in d and not (_is_number(d[key]) and d[key] > 0):
-            raise bad(key, "a positive number")
-    if "ordering" in d and d["ordering"] not in ORDERINGS:
-        raise bad("ordering", f"one of {', '.join(ORDERINGS)}")
-    if "sampled" in d and not isinstance(d["sampled"], bool):
-        raise bad("sampled", "true or false")
+    check(("t_f", "duration", "dt", "ordering", "sampled"))
 
 
 def read_summary(path: str | Path) -> RunRecord:

@@ -59,6 +59,8 @@ class Setting:
     action: str | None = None
     group: str | None = None
     hidden: bool = False
+    recorded: str | None = None
+    """What a recorded value must be, in the words of summary.json's reader (None: said by ``check``)."""
 
     @property
     def key(self) -> str:
@@ -231,6 +233,7 @@ SETTINGS: tuple[Setting, ...] = (
         "rad",
         types.numbers,
         _coordinates,
+        recorded="a list of numbers (finite, one per coordinate)",
         field="start",
         **_BATCH,
     ),
@@ -242,6 +245,7 @@ SETTINGS: tuple[Setting, ...] = (
         "rad",
         types.numbers,
         _coordinates,
+        recorded="a list of numbers (finite, one per coordinate)",
         field="goal",
         **_BATCH,
     ),
@@ -253,6 +257,7 @@ SETTINGS: tuple[Setting, ...] = (
         "s",
         types.positive,
         _positive,
+        recorded="a positive number",
         field="t_f",
         metavar="S",
         **_BATCH,
@@ -346,6 +351,7 @@ SETTINGS: tuple[Setting, ...] = (
         "s",
         types.positive,
         _positive,
+        recorded="a positive number",
         field="dt",
     ),
     Setting(
@@ -356,6 +362,7 @@ SETTINGS: tuple[Setting, ...] = (
         "s",
         types.positive,
         _positive,
+        recorded="a positive number",
         field="duration",
     ),
     Setting(
@@ -364,6 +371,7 @@ SETTINGS: tuple[Setting, ...] = (
         "GVC factorization ordering (default loduha-ravani, the paper's)",
         "choice",
         check=_ordering,
+        recorded=f"one of {', '.join(ORDERINGS)}",
         field="ordering",
         choices=tuple(ORDERINGS),
     ),
@@ -373,6 +381,7 @@ SETTINGS: tuple[Setting, ...] = (
         "hold the torque over each RK4 step (default: controller at every stage)",
         "bool",
         check=_boolean,
+        recorded="true or false",
         field="sampled",
         action="boolean",
     ),
@@ -812,6 +821,19 @@ def check_field(key: str, value: Any) -> Any:
     return s.check(key, value)
 
 
+def check_recorded(key: str, value: Any) -> str | None:
+    """What a recorded field must be when its value fails its check (summary.json's words), or
+    None when it passes (or the field has no such words)."""
+    s = BY_FIELD.get(key)
+    if s is None or s.recorded is None or s.check is None:
+        return None
+    try:
+        s.check(key, value)
+    except ValueError:
+        return s.recorded
+    return None
+
+
 def batch_fields() -> tuple[str, ...]:
     """The Scenario fields in which runs of one batch must agree (the others may differ)."""
     return tuple(s.field for s in SETTINGS if s.field and not s.batch)
@@ -830,6 +852,7 @@ __all__ = [
     "batch_fields",
     "batch_keys",
     "check_field",
+    "check_recorded",
     "defaults",
     "file_keys",
     "in_file",

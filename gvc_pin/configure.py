@@ -57,7 +57,17 @@ def plant_path(text: str) -> str:
     return str(path.resolve()) if path.exists() else text
 
 
-AS_GIVEN = ("t_f", "trajectory", "frame", "dt", "duration", "ordering", "sampled", "model_error", "seed")
+AS_GIVEN: tuple[str, ...] = (
+    "t_f",
+    "trajectory",
+    "frame",
+    "dt",
+    "duration",
+    "ordering",
+    "sampled",
+    "model_error",
+    "seed",
+)
 AS_GIVEN += ("model_error_seed", "noise_seed", "friction", "noise", "control_rate", "max_steps")
 """Settings whose value is the Scenario field's as it is."""
 

@@ -15,7 +15,7 @@ import json
 import math
 import warnings
 from collections import Counter
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 from functools import cache
 from pathlib import Path
@@ -185,9 +185,13 @@ def batchable(points: list[Point]) -> list[Point]:
     return [replace(points[i], batch=counts[signatures[i]] > 1) for i in order]
 
 
+Prepared = tuple[Robot, Scenario, tuple[str, ...]]
+Member = tuple[int, str, Controller]
+
+
 def _simulate(
-    prepared: list[tuple[Robot, Scenario, tuple[str, ...]] | None],
-    batch: list[bool] | None = None,
+    prepared: Sequence[Prepared | None],
+    batch: Sequence[bool] | None = None,
     diagnostics: bool = True,
 ) -> dict[tuple[int, str], Any]:
     """Every controller run of the prepared points: (point index, controller) -> result, or the
@@ -196,7 +200,7 @@ def _simulate(
     lock step; the others run alone. ``diagnostics``: also the controllers' own recorded
     quantities (only for per-run CSVs: the table needs the metrics alone)."""
     out: dict[tuple[int, str], Any] = {}
-    groups: dict[tuple, list[tuple[int, str, Controller]]] = {}
+    groups: dict[tuple, list[Member]] = {}
     for i, prep in enumerate(prepared):
         if prep is None:
             continue
@@ -212,36 +216,42 @@ def _simulate(
             else:
                 out[i, name] = _alone(robot, scenario, name, diagnostics)
     for members in groups.values():
-        robot, scenario, _ = prepared[members[0][0]]
-        try:
-            plants: dict[tuple, Plant] = {}
-            for i, _, _ in members:
-                s = prepared[i][1]
-                if plant_key(s) not in plants:  # runs of one plant share it (one abaInParallel for them all)
-                    plants[plant_key(s)] = s.make_plant(robot)
-            with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is reported by the run's failure
-                batch = simulate_batch(
-                    [plants[plant_key(prepared[i][1])] for i, _, _ in members],
-                    [c for _, _, c in members],
-                    np.array([prepared[i][1].initial_state(robot.model)[0] for i, _, _ in members]),
-                    np.array([prepared[i][1].initial_state(robot.model)[1] for i, _, _ in members]),
-                    scenario.duration,
-                    scenario.dt,
-                    conditions=[prepared[i][1].conditions(robot.model) for i, _, _ in members],
-                    record_every=scenario.recording(),
-                    max_steps=scenario.max_steps,
-                    diagnostics=diagnostics,
-                )
-        except ValueError as exc:
-            for i, name, _ in members:
-                out[i, name] = exc
+        out.update(_batched(members, [prepared[i] for i, _, _ in members], diagnostics))
+    return out
+
+
+def _batched(members: list[Member], prepared: list[Any], diagnostics: bool) -> dict[tuple[int, str], Any]:
+    """The runs of one batch group (``prepared``: each member's point), simulated in lock step."""
+    robot, scenario, _ = prepared[0]
+    scenarios: list[Scenario] = [p[1] for p in prepared]
+    try:
+        plants: dict[tuple, Plant] = {}
+        for s in scenarios:
+            if plant_key(s) not in plants:  # runs of one plant share it (one abaInParallel for them all)
+                plants[plant_key(s)] = s.make_plant(robot)
+        states = [s.initial_state(robot.model) for s in scenarios]
+        with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is reported by the run's failure
+            done = simulate_batch(
+                [plants[plant_key(s)] for s in scenarios],
+                [c for _, _, c in members],
+                np.array([q for q, _ in states]),
+                np.array([v for _, v in states]),
+                scenario.duration,
+                scenario.dt,
+                conditions=[s.conditions(robot.model) for s in scenarios],
+                record_every=scenario.recording(),
+                max_steps=scenario.max_steps,
+                diagnostics=diagnostics,
+            )
+    except ValueError as exc:
+        return {(i, name): exc for i, name, _ in members}
+    out: dict[tuple[int, str], Any] = {}
+    for (i, name, c), s, result, failure in zip(members, scenarios, done.results, done.failures, strict=True):
+        if failure is not None:
+            out[i, name] = failure
             continue
-        for (i, name, c), result, failure in zip(members, batch.results, batch.failures, strict=True):
-            if failure is not None:
-                out[i, name] = failure
-                continue
-            frame = task_frame(robot.model, prepared[i][1].frame, c.trajectory)
-            out[i, name] = with_task_space(replace(result, robot=robot.name), robot.model, frame)
+        frame = task_frame(robot.model, s.frame, c.trajectory)
+        out[i, name] = with_task_space(replace(result, robot=robot.name), robot.model, frame)
     return out
 
 
@@ -265,10 +275,20 @@ def _prepared(options: dict[str, Any], note: Callable[[str], None]):
         return None, (exc, _chosen(values.get("controller")))
 
 
+def _note_of(note: Callable[[int, str], None] | None, i: int) -> Callable[[str], None]:
+    """Point ``i``'s notes, handed to ``note`` (dropped without one)."""
+
+    def say(text: str) -> None:
+        if note is not None:
+            note(i, text)
+
+    return say
+
+
 def run_points(
-    options: list[dict[str, Any]],
-    keep: list[str | Path | None] | None = None,
-    batch: list[bool] | None = None,
+    options: Sequence[dict[str, Any]],
+    keep: Sequence[str | Path | None] | None = None,
+    batch: Sequence[bool] | None = None,
     note: Callable[[int, str], None] | None = None,
 ) -> list[list[dict[str, Any]]]:
     """The rows of several points (gvc-sim options by CLI name), one list per point, one row per
@@ -283,7 +303,7 @@ def run_points(
         warnings.simplefilter("always")
         results = []
         for i, o in enumerate(options):
-            results.append(_prepared(o, lambda text, i=i: note(i, text) if note is not None else None))
+            results.append(_prepared(o, _note_of(note, i)))
             _forward(caught, note, i)
         prepared, refused = zip(*results, strict=True) if options else ((), ())
         outcomes = _simulate(list(prepared), batch, diagnostics=any(k is not None for k in keep))
@@ -324,7 +344,7 @@ def run_chunk(points: list[Point], keep: str | None = None) -> tuple[list[dict[s
     def note(i: int, text: str) -> None:
         notes.append((points[i].run if i >= 0 else -1, text))
 
-    rows = []
+    rows: list[dict[str, Any]] = []
     rows_of = run_points([p.options for p in points], where, [p.batch for p in points], note)
     for p, point_rows in zip(points, rows_of, strict=True):
         rows.extend({"run": p.run, **p.params, "seed": p.seed, **row} for row in point_rows)

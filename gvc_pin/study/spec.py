@@ -170,7 +170,7 @@ class Points(Sequence[Point]):
             dict(zip(structural, idx, strict=True))
             for idx in itertools.product(*(range(len(self.grid[k])) for k in structural))
         ] or [{}]
-        rows = {}
+        rows: dict[tuple[str, ...], int] = {}
         for z in range(self.rows):  # zip rows of distinct robots
             rows.setdefault(tuple(repr(self.zipped[k][z]) for k in self.zipped if k in STRUCTURAL), z)
         out: dict[int | tuple, tuple[Point, str]] = {}

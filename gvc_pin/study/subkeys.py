@@ -40,7 +40,7 @@ def expand(section: dict[str, Any], where: str) -> dict[str, Any]:
 
 def fold(options: dict[str, Any], base: Path | None = None) -> dict[str, Any]:
     """The options with every ``"trajectory.KEY"`` merged into the ``trajectory`` table."""
-    varied = {k: split(k) for k in options if split(k)}
+    varied = {k: pair for k in options if (pair := split(k)) is not None}
     if not varied:
         return options
     from ..trajectories import trajectory_table

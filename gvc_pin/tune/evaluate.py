@@ -66,7 +66,7 @@ class Evaluator:
     def __init__(self, workers: int = 1, dask: str | None = None):
         self.workers, self.dask = workers, dask
         self.pool: ProcessPoolExecutor | None = None
-        self.client = None
+        self.client: Any = None
 
     def __enter__(self) -> Evaluator:
         if self.dask is not None:
@@ -124,7 +124,7 @@ class Evaluator:
 def _aggregate(values: np.ndarray, how: str | float) -> float:
     if values.size == 0 or not np.all(np.isfinite(values)):
         return math.nan
-    return float(np.mean(values)) if how == "mean" else float(np.quantile(values, how))
+    return float(np.mean(values)) if isinstance(how, str) else float(np.quantile(values, how))
 
 
 def trial_rows(tune: Tune, jobs: list[Job], rows: list[dict[str, Any]], metrics: tuple[str, ...]) -> list[dict]:

@@ -246,9 +246,8 @@ def _aggregate(value: Any) -> str | float:
     return float(value)
 
 
-def parse(doc: dict[str, Any], nv_of, path: str | Path = "tune.toml") -> Tune:
-    """The tuning of a TOML table. ``nv_of(options)`` gives the joint count of the base scenario's
-    robot (per-joint ranges and metric names need it); raises :class:`TuneError`."""
+def _sections(doc: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any], bool]:
+    """([tune] without its subtables, [tune.space], [tune.robust], whether [tune.robust] is given)."""
     unknown = sorted(set(doc) - {"base", "tune"})
     if unknown:
         raise TuneError(f"unknown section or key {unknown[0]!r}; use [base], [tune], [tune.space] and [tune.robust]")
@@ -265,20 +264,23 @@ def parse(doc: dict[str, Any], nv_of, path: str | Path = "tune.toml") -> Tune:
     for key in ("controller", "trials", "objective"):
         if key not in tune:
             raise TuneError(f"[tune] has no {key}; add it (see gvc-tune --help)")
-    base = section(doc, "base", "base", TuneError)
-    names = {option_name(k, "base"): v for k, v in base.items()}
-    if "controller" in names:
-        raise TuneError("[base] controller: the controllers to tune go in [tune] controller")
-    controllers = _names(tune["controller"], "[tune] controller")
+    return tune, space_table, robust_table, robust
+
+
+def _controllers(tune: dict[str, Any]) -> tuple[str, ...]:
+    """The controllers of [tune] controller (``all`` and lists resolved)."""
+    names = _names(tune["controller"], "[tune] controller")
     from ..controllers import resolve
 
     try:
-        controllers = resolve(list(controllers))
+        controllers = resolve(list(names))
     except ValueError as exc:
         raise TuneError(f"[tune] controller: {exc}") from None
-    trials = _whole(tune["trials"], "[tune] trials", 1)
-    seed = _whole(tune.get("seed", 0), "[tune] seed", 0)
-    batch = _whole(tune.get("batch", min(DEFAULT_BATCH, trials)), "[tune] batch", 1)
+    return controllers
+
+
+def _search(tune: dict[str, Any]) -> tuple[tuple[str, ...], str, tuple[Constraint, ...], str]:
+    """(objectives, sampler, constraints, storage) of [tune], each checked."""
     objectives = _names(tune["objective"], "[tune] objective")
     pareto = len(objectives) > 1
     sampler = tune.get("sampler", "nsga2" if pareto else "tpe")
@@ -294,9 +296,12 @@ def parse(doc: dict[str, Any], nv_of, path: str | Path = "tune.toml") -> Tune:
     storage = tune.get("storage", "journal")
     if storage not in STORAGES:
         raise TuneError(f"[tune] storage = {storage!r}; choose one of {', '.join(STORAGES)}")
+    return objectives, sampler, constraints, storage
 
-    nv = nv_of(names)
-    space = _space(space_table, nv)
+
+def _taken(space: tuple[Parameter, ...], names: dict[str, Any], controllers: tuple[str, ...]) -> dict:
+    """The searched values each controller takes (a value none takes, or a controller that takes
+    none, is an error)."""
     for p in space:
         if p.option in names:
             raise TuneError(f"{p.option} is in [base] and [tune.space]; give it in one of them")
@@ -304,14 +309,16 @@ def parse(doc: dict[str, Any], nv_of, path: str | Path = "tune.toml") -> Tune:
     for p in space:
         if not any(p.name in takes[c] for c in controllers):
             raise TuneError(f"[tune.space] {p.option}: no controller of [tune] controller takes it; leave it out")
-    for c in controllers:
-        if not takes[c]:
-            raise TuneError(f"[tune.space]: controller {c!r} takes none of the searched options; tune it apart")
-    for name in objectives:
-        check_metric(name, nv, "[tune] objective")
-    for c in constraints:
-        check_metric(c.metric, nv, "[tune] constraints")
+    for name in controllers:
+        if not takes[name]:
+            raise TuneError(f"[tune.space]: controller {name!r} takes none of the searched options; tune it apart")
+    return takes
 
+
+def _draws(
+    robust: bool, robust_table: dict[str, Any], base: dict[str, Any], space: tuple[Parameter, ...], seed: int, path
+) -> tuple[tuple[dict[str, Any], ...], str | float]:
+    """The options of every robust draw (the base alone without [tune.robust]) and the aggregate."""
     aggregate: str | float = "mean"
     if robust:
         aggregate = _aggregate(robust_table.pop("aggregate", "mean"))
@@ -324,7 +331,30 @@ def parse(doc: dict[str, Any], nv_of, path: str | Path = "tune.toml") -> Tune:
         study = parse_study({"base": base, "random": robust_table}, path)
     else:
         study = parse_study({"base": base}, path)
-    draws = tuple(p.options for p in study.points)
+    return tuple(p.options for p in study.points), aggregate
+
+
+def parse(doc: dict[str, Any], nv_of, path: str | Path = "tune.toml") -> Tune:
+    """The tuning of a TOML table. ``nv_of(options)`` gives the joint count of the base scenario's
+    robot (per-joint ranges and metric names need it); raises :class:`TuneError`."""
+    tune, space_table, robust_table, robust = _sections(doc)
+    base = section(doc, "base", "base", TuneError)
+    names = {option_name(k, "base"): v for k, v in base.items()}
+    if "controller" in names:
+        raise TuneError("[base] controller: the controllers to tune go in [tune] controller")
+    controllers = _controllers(tune)
+    trials = _whole(tune["trials"], "[tune] trials", 1)
+    seed = _whole(tune.get("seed", 0), "[tune] seed", 0)
+    batch = _whole(tune.get("batch", min(DEFAULT_BATCH, trials)), "[tune] batch", 1)
+    objectives, sampler, constraints, storage = _search(tune)
+    nv = nv_of(names)
+    space = _space(space_table, nv)
+    takes = _taken(space, names, controllers)
+    for name in objectives:
+        check_metric(name, nv, "[tune] objective")
+    for constraint in constraints:
+        check_metric(constraint.metric, nv, "[tune] constraints")
+    draws, aggregate = _draws(robust, robust_table, base, space, seed, path)
     return Tune(
         Path(path),
         doc,

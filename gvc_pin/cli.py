@@ -23,7 +23,7 @@ from .configure import configure as configure_scenario
 from .configure import warn
 from .controllers import PAPER_CONTROLLERS, describe
 from .metrics import METRICS, SYMBOLS, metrics
-from .results import human_size, read_summary, write_results
+from .results import RunRecord, human_size, read_summary, write_results
 from .robot import (
     Robot,
     RobotError,
@@ -493,6 +493,23 @@ def prepare(argv: Sequence[str]) -> tuple[argparse.Namespace, Robot, Scenario, t
 
 def _prepare(args, parser, argv) -> tuple[Robot, Scenario, tuple[str, ...]]:
     apply_scenario_file(args, parser, _given(argv))
+    _check_outputs(args)
+    record = _record(args)
+    robot = _robot_of(args, record)
+    if args.controller is not None:
+        chosen = args.controller
+    else:
+        chosen = PAPER_CONTROLLERS if record is None else record.controllers
+    scenario = configure(args, robot, None if record is None else record.scenario, chosen)
+    robot = scenario.on(robot)  # the armature, in the model the controllers and the plant start from
+    scenario.conditions(robot.model)  # every condition checked before the run
+    _check_motion(args, robot, scenario)
+    _check_grid(args, robot, scenario)
+    return robot, scenario, tuple(chosen)
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Options that go only with others (--speed and --host with --view; one way to record)."""
     if args.speed != 1.0 and not args.view:
         raise UsageError("--speed sets the replay speed of --view; add --view or leave --speed out")
     if args.host is not None and not args.view:
@@ -501,6 +518,10 @@ def _prepare(args, parser, argv) -> tuple[Robot, Scenario, tuple[str, ...]]:
         raise UsageError("--host is empty; give an address of this machine, e.g. 0.0.0.0 for every interface")
     if args.record_every is not None and args.record_dt is not None:
         raise UsageError("give --record-every or --record-dt, not both")
+
+
+def _record(args: argparse.Namespace) -> RunRecord | None:
+    """The run of ``--from`` (None without it), and a ROBOT or a run given."""
     try:
         record = None if args.from_ is None else read_summary(args.from_)
     except ValueError as exc:  # the file's own key names, not options
@@ -512,32 +533,34 @@ def _prepare(args, parser, argv) -> tuple[Robot, Scenario, tuple[str, ...]]:
         )
     if args.robot is not None and not str(args.robot).strip():
         raise UsageError("the ROBOT argument is empty; give a URDF file or a stock robot name")
+    return record
+
+
+def _robot_of(args: argparse.Namespace, record: RunRecord | None) -> Robot:
+    """The robot of ROBOT (or of the recorded run), checked against the recorded run."""
     lock = args.lock if args.lock is not None or record is None else record.lock
     robot = load_robot(args.robot or (record.robot_path() if record is not None else ""), lock=lock or ())
-    if record is not None:
-        for warning in record.warnings(check_robot=args.robot is None):
-            warn(warning)
-    if record is not None and len(record.scenario.start) != robot.nq:
+    if record is None:
+        return robot
+    for warning in record.warnings(check_robot=args.robot is None):
+        warn(warning)
+    if len(record.scenario.start) != robot.nq:
         raise UsageError(
             f"{record.path} is a run of a robot with {len(record.scenario.start)} coordinates and {robot.source} "
             f"has {robot.nq}; leave out ROBOT to use the run's own robot"
         )
-    if record is not None:
-        recorded_lengths(record.scenario, robot.nv, args, str(record.path))
-    if args.controller is not None:
-        chosen = args.controller
-    else:
-        chosen = PAPER_CONTROLLERS if record is None else record.controllers
-    if record is not None:  # the recorded start and goal meet the same checks as --start/--goal
-        for key, given in (("start", args.start), ("goal", args.goal)):
-            if given is None:
-                q = np.asarray(getattr(record.scenario, key), dtype=float)
-                for warning in check_configuration(robot.model, q, f"the recorded {key} of {record.path}"):
-                    warn(warning)
-    scenario = configure(args, robot, None if record is None else record.scenario, chosen)
-    robot = scenario.on(robot)  # the armature, in the model the controllers and the plant start from
-    scenario.conditions(robot.model)  # every condition checked before the run
-    motion = scenario.make_trajectory(robot.model)  # and the motion, and its frame
+    recorded_lengths(record.scenario, robot.nv, args, str(record.path))
+    for key, given in (("start", args.start), ("goal", args.goal)):  # the checks of --start/--goal
+        if given is None:
+            q = np.asarray(getattr(record.scenario, key), dtype=float)
+            for warning in check_configuration(robot.model, q, f"the recorded {key} of {record.path}"):
+                warn(warning)
+    return robot
+
+
+def _check_motion(args: argparse.Namespace, robot: Robot, scenario: Scenario) -> None:
+    """The motion and its frame, built once before the run; options a motion table does not use."""
+    motion = scenario.make_trajectory(robot.model)
     if scenario.trajectory is not None:
         keys = getattr(trajectory_class(scenario.trajectory["kind"]), "keys", ())
         for option, key in (("--goal", "goal"), ("--t-f", "t_f")):
@@ -547,6 +570,10 @@ def _prepare(args, parser, argv) -> tuple[Robot, Scenario, tuple[str, ...]]:
         task_frame(robot.model, scenario.frame, motion)
     except ValueError as exc:
         raise UsageError(f"--frame: {exc}") from None
+
+
+def _check_grid(args: argparse.Namespace, robot: Robot, scenario: Scenario) -> None:
+    """The time grid within --max-steps; an automatic step too short says which joint forces it."""
     try:
         time_grid(scenario.duration, scenario.dt, scenario.max_steps)
     except ValueError as exc:
@@ -559,7 +586,6 @@ def _prepare(args, parser, argv) -> tuple[Robot, Scenario, tuple[str, ...]]:
             f"(its link moves only {lam_min:.3g} kg m^2 against K_D); give --dt, lower --kd, give that link "
             "inertia or armature, or lock it with --lock"
         ) from None
-    return robot, scenario, tuple(chosen)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -305,6 +305,32 @@ def read_summary(path: str | Path) -> RunRecord:
     p = Path(path)
     if p.is_dir():
         p = p / SUMMARY
+    doc = _summary_doc(p)
+    _check_header(p, doc)
+    _check_scenario(p, doc["scenario"])
+    try:
+        scenario = Scenario.from_dict(doc["scenario"])
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{p}: bad scenario: {exc}") from None
+    lock = doc.get("lock") or []
+    if not (isinstance(lock, list) and all(isinstance(x, str) for x in lock)):
+        raise ValueError(f"{p}: 'lock' must be a list of joint names, got {lock!r:.60}")
+    controllers = _controllers(p, doc)
+    return RunRecord(
+        path=p,
+        robot=doc["robot"],
+        robot_resolved=doc.get("robot_resolved"),
+        robot_sha256=doc.get("robot_sha256"),
+        scenario=scenario,
+        controllers=controllers,
+        versions=dict(doc.get("versions") or {}),
+        lock=tuple(lock),
+        doc=doc,
+    )
+
+
+def _summary_doc(p: Path) -> Any:
+    """The JSON of a summary.json, or a one-line ValueError naming the file."""
     if not p.exists():
         raise ValueError(f"{p}: no such file; give the summary.json of a gvc-sim run")
     check_input_file(p, "summary.json of a gvc-sim run")
@@ -318,6 +344,11 @@ def read_summary(path: str | Path) -> RunRecord:
         ) from None
     except OSError as exc:
         raise ValueError(f"{p}: cannot be read ({exc.strerror or exc}); give the summary.json of a run") from None
+    return doc
+
+
+def _check_header(p: Path, doc: Any) -> None:
+    """The run's own fields (robot, format, strings, versions), each checked."""
     if not isinstance(doc, dict) or not isinstance(doc.get("scenario"), dict) or not isinstance(doc.get("robot"), str):
         raise ValueError(f"{p}: lacks 'robot' or 'scenario'; give the summary.json of a gvc-sim run")
     if not doc["robot"].strip():
@@ -339,14 +370,10 @@ def read_summary(path: str | Path) -> RunRecord:
     versions_ = doc.get("versions") or {}
     if not (isinstance(versions_, dict) and all(isinstance(v, str) for v in versions_.values())):
         raise ValueError(f"{p}: 'versions' must be a table of package versions (strings), got {versions_!r:.60}")
-    _check_scenario(p, doc["scenario"])
-    try:
-        scenario = Scenario.from_dict(doc["scenario"])
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{p}: bad scenario: {exc}") from None
-    lock = doc.get("lock") or []
-    if not (isinstance(lock, list) and all(isinstance(x, str) for x in lock)):
-        raise ValueError(f"{p}: 'lock' must be a list of joint names, got {lock!r:.60}")
+
+
+def _controllers(p: Path, doc: dict[str, Any]) -> tuple[str, ...]:
+    """The recorded controllers (the paper's two when absent), each a registered one."""
     controllers = doc.get("controllers") or list(PAPER_CONTROLLERS)
     if not (isinstance(controllers, list | tuple) and all(isinstance(c, str) for c in controllers)):
         raise ValueError(f"{p}: 'controllers' must be a list of controller names, got {controllers!r:.60}")
@@ -355,18 +382,7 @@ def read_summary(path: str | Path) -> RunRecord:
             controller_class(c)
         except ValueError as exc:
             raise ValueError(f"{p}: {exc}") from None
-    controllers = tuple(controllers)
-    return RunRecord(
-        path=p,
-        robot=doc["robot"],
-        robot_resolved=doc.get("robot_resolved"),
-        robot_sha256=doc.get("robot_sha256"),
-        scenario=scenario,
-        controllers=controllers,
-        versions=dict(versions_),
-        lock=tuple(lock),
-        doc=doc,
-    )
+    return tuple(controllers)
 
 
 def load_results(out_dir: str | Path) -> dict[str, SimulationResult]:

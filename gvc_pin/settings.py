@@ -190,6 +190,24 @@ def _table(key: str, v: Any) -> dict[str, Any] | None:
 
 # --- the schema ----------------------------------------------------------------------------------
 
+
+def _seed(name: str, of: str) -> Setting:
+    """The seed of one condition alone (``--model-error-seed``, ``--noise-seed``): ``--seed`` unless given."""
+    return Setting(
+        name,
+        ("--" + name.replace("_", "-"),),
+        f"seed of {of} alone (default --seed)",
+        "whole number",
+        "",
+        types.seed,
+        _optional(_whole(0)),
+        field=name,
+        metavar="SEED",
+        group=CONDITIONS,
+        batch=True,
+    )
+
+
 _COMMAND: dict[str, Any] = {"role": "command", "action": "store_true"}
 _BATCH: dict[str, Any] = {"batch": True}
 
@@ -432,32 +450,7 @@ SETTINGS: tuple[Setting, ...] = (
         group=CONDITIONS,
         **_BATCH,
     ),
-    Setting(
-        "model_error_seed",
-        ("--model-error-seed",),
-        "seed of --model-error alone (default --seed)",
-        "whole number",
-        "",
-        types.seed,
-        _optional(_whole(0)),
-        field="model_error_seed",
-        metavar="SEED",
-        group=CONDITIONS,
-        **_BATCH,
-    ),
-    Setting(
-        "noise_seed",
-        ("--noise-seed",),
-        "seed of --noise alone (default --seed)",
-        "whole number",
-        "",
-        types.seed,
-        _optional(_whole(0)),
-        field="noise_seed",
-        metavar="SEED",
-        group=CONDITIONS,
-        **_BATCH,
-    ),
+    *(_seed(name, of) for name, of in (("model_error_seed", "--model-error"), ("noise_seed", "--noise"))),
     Setting(
         "plant",
         ("--plant",),

@@ -27,11 +27,11 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from difflib import get_close_matches
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -39,6 +39,7 @@ from ..settings import SETTINGS, Setting, SettingError, file_keys, in_file, load
 from ..trajectories import inline_table
 from .subkeys import SubkeyError, expand, fold, split
 
+T = TypeVar("T")
 SECTIONS = ("base", "grid", "zip", "random")
 DISTRIBUTIONS = ("low/high", "integers", "choice")
 MAX_RUNS = 10_000_000
@@ -386,15 +387,23 @@ def bounded(study: Study, limit: int = MAX_RUNS) -> Study:
 
 def read(path: str | Path) -> Study:
     """Read and parse a study file; raises :class:`StudyError` with a one-line message."""
+    return read_file(path, "a study TOML file", parse)
+
+
+def read_file(
+    path: str | Path, what: str, parse_doc: Callable[[dict, Path], T], error: type[StudyError] = StudyError
+) -> T:
+    """``parse_doc(table, path)`` of a TOML file; ``error`` with a one-line message naming the
+    file (and asking for ``what``) when it cannot be read or parsed."""
     p = Path(path)
     try:
-        doc = load_toml(p, "a study TOML file")
+        doc = load_toml(p, what)
     except ValueError as exc:
-        raise StudyError(str(exc)) from None
+        raise error(str(exc)) from None
     try:
-        return parse(doc, p)
+        return parse_doc(doc, p)
     except StudyError as exc:
-        raise StudyError(f"{p}: {exc}") from None
+        raise error(f"{p}: {exc}") from None
 
 
 def to_argv(options: dict[str, Any]) -> list[str]:

@@ -32,8 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from ..metrics import METRICS
-from ..settings import load_toml
-from ..study.spec import StudyError, finite, option_name, section
+from ..study.spec import StudyError, finite, option_name, read_file, section
 from ..study.spec import parse as parse_study
 
 TUNE_KEYS = ("controller", "trials", "seed", "objective", "constraints", "batch", "sampler", "storage")
@@ -377,15 +376,7 @@ def parse(doc: dict[str, Any], nv_of, path: str | Path = "tune.toml") -> Tune:
 
 def read(path: str | Path, nv_of) -> Tune:
     """Read and parse a tuning file; raises :class:`TuneError` with a one-line message."""
-    p = Path(path)
-    try:
-        doc = load_toml(p, "a tuning TOML file")
-    except ValueError as exc:
-        raise TuneError(str(exc)) from None
-    try:
-        return parse(doc, nv_of, p)
-    except StudyError as exc:
-        raise TuneError(f"{p}: {exc}") from None
+    return read_file(path, "a tuning TOML file", lambda doc, p: parse(doc, nv_of, p), TuneError)
 
 
 __all__ = ["Constraint", "Parameter", "Tune", "TuneError", "check_metric", "metric_names", "parse", "read"]

@@ -644,33 +644,10 @@ def _main(argv: list[str]) -> int:
             results = run(robot, scenario, chosen, progress=bar)
         summary = summarize(results, scenario, scenario.motion_end(robot.model))
         written = write_outputs(args, argv, robot, scenario, results, summary, bar)
-    except (ValueError, SimulationDiverged) as exc:  # RobotError and UsageError are ValueErrors
+    except (ValueError, SimulationDiverged, OSError, RuntimeError, MemoryError, KeyboardInterrupt) as exc:
         if bar is not None:
             bar.close()
-        message = str(exc) if isinstance(exc, UsageError | RobotError | SimulationDiverged) else as_options(str(exc))
-        print(f"gvc-sim: error: {message}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        if bar is not None:
-            bar.close()
-        print(
-            f"gvc-sim: error: cannot write to {args.out} ({exc.strerror or exc}); choose another --out", file=sys.stderr
-        )
-        return 2
-    except (RuntimeError, MemoryError) as exc:  # e.g. a figure that cannot be drawn
-        if bar is not None:
-            bar.close()
-        what = _first_line(exc)
-        print(
-            f"gvc-sim: error: the run's files were not written ({what}); the earlier ones in {args.out} are unchanged",
-            file=sys.stderr,
-        )
-        return 2
-    except KeyboardInterrupt:
-        if bar is not None:
-            bar.close()
-        print("gvc-sim: interrupted", file=sys.stderr)
-        return 130
+        return _failed(exc, args)
     bar.close()
     if not args.quiet:
         print()
@@ -689,6 +666,29 @@ def _main(argv: list[str]) -> int:
             warn(f"--host {host}: the live view is open to {who} on the network (port 7000 or the next free one)")
         serve(robot, results, speed=args.speed, loops=args.view_loops, title=_title(robot, scenario), host=host)
     return 0
+
+
+def _failed(exc: BaseException, args: argparse.Namespace) -> int:
+    """The one line (and exit code) of a run that stopped: bad input or a divergence (2), files
+    that could not be written (2), an interruption (130)."""
+    if isinstance(exc, ValueError | SimulationDiverged):  # RobotError and UsageError are ValueErrors
+        message = str(exc) if isinstance(exc, UsageError | RobotError | SimulationDiverged) else as_options(str(exc))
+        print(f"gvc-sim: error: {message}", file=sys.stderr)
+        return 2
+    if isinstance(exc, OSError):
+        print(
+            f"gvc-sim: error: cannot write to {args.out} ({exc.strerror or exc}); choose another --out", file=sys.stderr
+        )
+        return 2
+    if isinstance(exc, KeyboardInterrupt):
+        print("gvc-sim: interrupted", file=sys.stderr)
+        return 130
+    what = _first_line(exc)  # e.g. a figure that cannot be drawn
+    print(
+        f"gvc-sim: error: the run's files were not written ({what}); the earlier ones in {args.out} are unchanged",
+        file=sys.stderr,
+    )
+    return 2
 
 
 def write_outputs(args, argv, robot, scenario, results, summary, bar) -> list[Path]:

@@ -50,11 +50,12 @@ class Scenario:
     controller at every stage.
 
     Conditions (all off by default): ``payload`` kg at ``payload_frame`` (default the last
-    frame), ``model_error`` % random perturbation of the plant's inertias (``seed``), ``plant``
+    frame), ``model_error`` % random perturbation of the plant's inertias (``model_error_seed``,
+    default ``seed``), ``plant``
     (another URDF of the same arm as the plant), ``friction`` (viscous, Coulomb: each one value
     for every joint or one per joint),
     ``torque_limit`` (N m, per joint, or ``"urdf"`` for the URDF's effort limits), ``noise``
-    (σ_θ, σ_θ̇ on what the controller reads, ``seed``) and ``control_rate`` (Hz, zero-order
+    (σ_θ, σ_θ̇ on what the controller reads, ``noise_seed``, default ``seed``) and ``control_rate`` (Hz, zero-order
     hold). ``armature`` (kg m², per joint; ``None``: the URDF's) is the motors' reflected
     inertia, in the controllers' model and the plant alike (:meth:`on`). ``gamma`` is the
     adaptive laws' Γ; ``switching`` (K) and ``boundary`` (φ) the sliding laws' switching term

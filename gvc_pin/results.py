@@ -16,7 +16,6 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
-import math
 import os
 import platform
 import shutil
@@ -240,11 +239,6 @@ class RunRecord:
         if changed:
             out.append("the run used " + ", ".join(changed) + "; numbers may differ in the last digits")
         return out
-
-
-def _is_number(value: Any) -> bool:
-    """A finite JSON number (a boolean is not a number)."""
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def _check_scenario(p: Path, d: dict[str, Any]) -> None:

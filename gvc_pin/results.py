@@ -16,7 +16,6 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
-import math
 import os
 import platform
 import shutil
@@ -28,9 +27,9 @@ from pathlib import Path
 from typing import Any
 
 from .controllers import PAPER_CONTROLLERS, controller_class
-from .gvc import ORDERINGS
 from .robot import Robot, check_input_file
 from .scenario import Scenario
+from .settings import check_recorded, numbers
 from .simulate import SimulationResult, read_csv
 from .trajectories.registry import SOURCE_KEYS
 
@@ -226,7 +225,8 @@ class RunRecord:
         plant, plant_sha = self.scenario.plant, self.doc.get("plant_sha256")
         if plant and isinstance(plant_sha, str) and sha256(plant) not in (None, plant_sha):
             out.append(f"the plant {plant} has changed since the run (its SHA-256 differs); results may differ")
-        motion = self.doc.get("trajectory") if isinstance(self.doc.get("trajectory"), dict) else {}
+        recorded_motion = self.doc.get("trajectory")
+        motion: dict[str, Any] = recorded_motion if isinstance(recorded_motion, dict) else {}
         for key, digest, effect in (
             ("file", "sha256", "results may differ"),  # a CSV of samples: the motion is read from it
             ("source", "source_sha256", "the run repeats the motion recorded in the summary"),  # a TOML file
@@ -241,11 +241,6 @@ class RunRecord:
         return out
 
 
-def _is_number(value: Any) -> bool:
-    """A finite JSON number (a boolean is not a number)."""
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-
-
 def _check_scenario(p: Path, d: dict[str, Any]) -> None:
     """Types and shapes of the recorded scenario: start and goal lists of finite numbers of one
     length; kd, lam, offset a number or a list (lists of one length, one per joint velocity, at
@@ -257,9 +252,13 @@ def _check_scenario(p: Path, d: dict[str, Any]) -> None:
             f"{p}: bad scenario: {key} must be {want}, got {d[key]!r:.60}; give the summary.json of a run"
         )
 
-    for key in ("start", "goal"):
-        if key in d and not (isinstance(d[key], list) and d[key] and all(_is_number(x) for x in d[key])):
-            raise bad(key, "a list of numbers (finite, one per coordinate)")
+    def check(keys: tuple[str, ...]) -> None:  # the schema's check of each field, in the reader's words
+        for key in keys:
+            want = check_recorded(key, d[key]) if key in d else None
+            if want is not None:
+                raise bad(key, want)
+
+    check(("start", "goal"))
     if isinstance(d.get("start"), list) and isinstance(d.get("goal"), list) and len(d["start"]) != len(d["goal"]):
         raise ValueError(
             f"{p}: bad scenario: start has {len(d['start'])} coordinates and goal {len(d['goal'])}; "
@@ -272,12 +271,12 @@ def _check_scenario(p: Path, d: dict[str, Any]) -> None:
         value = d[key]
         if value is None and key == "kd":  # each controller's own default K_D
             continue
+        try:
+            numbers(key, value)  # the schema's check of a number or a list of them (its range comes later)
+        except ValueError:
+            raise bad(key, f"a number or a {'non-empty ' * isinstance(value, list)}list of finite numbers") from None
         if isinstance(value, list):
-            if not (value and all(_is_number(x) for x in value)):
-                raise bad(key, "a number or a non-empty list of finite numbers")
             lengths[key] = len(value)
-        elif not _is_number(value):
-            raise bad(key, "a number or a list of finite numbers")
     if len(set(lengths.values())) > 1:
         shown = ", ".join(f"{k} {n}" for k, n in lengths.items())
         raise ValueError(f"{p}: bad scenario: lists of different lengths ({shown}); give one value per joint")
@@ -286,13 +285,7 @@ def _check_scenario(p: Path, d: dict[str, Any]) -> None:
         raise ValueError(
             f"{p}: bad scenario: {max(lengths.values())} values per joint for {nq} coordinates; give one per joint"
         )
-    for key in ("t_f", "duration", "dt"):
-        if key in d and not (_is_number(d[key]) and d[key] > 0):
-            raise bad(key, "a positive number")
-    if "ordering" in d and d["ordering"] not in ORDERINGS:
-        raise bad("ordering", f"one of {', '.join(ORDERINGS)}")
-    if "sampled" in d and not isinstance(d["sampled"], bool):
-        raise bad("sampled", "true or false")
+    check(("t_f", "duration", "dt", "ordering", "sampled"))
 
 
 def read_summary(path: str | Path) -> RunRecord:
@@ -306,6 +299,32 @@ def read_summary(path: str | Path) -> RunRecord:
     p = Path(path)
     if p.is_dir():
         p = p / SUMMARY
+    doc = _summary_doc(p)
+    _check_header(p, doc)
+    _check_scenario(p, doc["scenario"])
+    try:
+        scenario = Scenario.from_dict(doc["scenario"])
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{p}: bad scenario: {exc}") from None
+    lock = doc.get("lock") or []
+    if not (isinstance(lock, list) and all(isinstance(x, str) for x in lock)):
+        raise ValueError(f"{p}: 'lock' must be a list of joint names, got {lock!r:.60}")
+    controllers = _controllers(p, doc)
+    return RunRecord(
+        path=p,
+        robot=doc["robot"],
+        robot_resolved=doc.get("robot_resolved"),
+        robot_sha256=doc.get("robot_sha256"),
+        scenario=scenario,
+        controllers=controllers,
+        versions=dict(doc.get("versions") or {}),
+        lock=tuple(lock),
+        doc=doc,
+    )
+
+
+def _summary_doc(p: Path) -> Any:
+    """The JSON of a summary.json, or a one-line ValueError naming the file."""
     if not p.exists():
         raise ValueError(f"{p}: no such file; give the summary.json of a gvc-sim run")
     check_input_file(p, "summary.json of a gvc-sim run")
@@ -319,6 +338,11 @@ def read_summary(path: str | Path) -> RunRecord:
         ) from None
     except OSError as exc:
         raise ValueError(f"{p}: cannot be read ({exc.strerror or exc}); give the summary.json of a run") from None
+    return doc
+
+
+def _check_header(p: Path, doc: Any) -> None:
+    """The run's own fields (robot, format, strings, versions), each checked."""
     if not isinstance(doc, dict) or not isinstance(doc.get("scenario"), dict) or not isinstance(doc.get("robot"), str):
         raise ValueError(f"{p}: lacks 'robot' or 'scenario'; give the summary.json of a gvc-sim run")
     if not doc["robot"].strip():
@@ -340,14 +364,10 @@ def read_summary(path: str | Path) -> RunRecord:
     versions_ = doc.get("versions") or {}
     if not (isinstance(versions_, dict) and all(isinstance(v, str) for v in versions_.values())):
         raise ValueError(f"{p}: 'versions' must be a table of package versions (strings), got {versions_!r:.60}")
-    _check_scenario(p, doc["scenario"])
-    try:
-        scenario = Scenario.from_dict(doc["scenario"])
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{p}: bad scenario: {exc}") from None
-    lock = doc.get("lock") or []
-    if not (isinstance(lock, list) and all(isinstance(x, str) for x in lock)):
-        raise ValueError(f"{p}: 'lock' must be a list of joint names, got {lock!r:.60}")
+
+
+def _controllers(p: Path, doc: dict[str, Any]) -> tuple[str, ...]:
+    """The recorded controllers (the paper's two when absent), each a registered one."""
     controllers = doc.get("controllers") or list(PAPER_CONTROLLERS)
     if not (isinstance(controllers, list | tuple) and all(isinstance(c, str) for c in controllers)):
         raise ValueError(f"{p}: 'controllers' must be a list of controller names, got {controllers!r:.60}")
@@ -356,18 +376,7 @@ def read_summary(path: str | Path) -> RunRecord:
             controller_class(c)
         except ValueError as exc:
             raise ValueError(f"{p}: {exc}") from None
-    controllers = tuple(controllers)
-    return RunRecord(
-        path=p,
-        robot=doc["robot"],
-        robot_resolved=doc.get("robot_resolved"),
-        robot_sha256=doc.get("robot_sha256"),
-        scenario=scenario,
-        controllers=controllers,
-        versions=dict(versions_),
-        lock=tuple(lock),
-        doc=doc,
-    )
+    return tuple(controllers)
 
 
 def load_results(out_dir: str | Path) -> dict[str, SimulationResult]:

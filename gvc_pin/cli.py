@@ -1013,6 +1013,10 @@ def _main(argv: list[str]) -> int:
         print(bench_scaling(str(PAPER_ARM_URDF)))
         return 0
     bar = None
+    if not (args.no_plots or args.bench or args.bench_batch):  # matplotlib imported beside the run
+        from .figure_workers import prestart
+
+        prestart()
     try:
         robot, scenario, chosen = _prepare(args, parser, argv)
         if args.bench:
@@ -1064,6 +1068,10 @@ def _main(argv: list[str]) -> int:
             bar.close()
         print("gvc-sim: interrupted", file=sys.stderr)
         return 130
+    finally:
+        from .figure_workers import discard
+
+        discard()  # the figure process of a run that stopped before its figures
     bar.close()
     if not args.quiet:
         print()
@@ -1092,7 +1100,7 @@ def write_outputs(args, argv, robot, scenario, results, summary, bar) -> list[Pa
     with staged(args.out) as tmp:
         pending = None
         if not args.no_plots:  # drawn by worker processes while the CSVs are written
-            from .plots import start_figures  # matplotlib is imported only when figures are made
+            from .figure_workers import start_figures  # matplotlib is imported only by the workers
 
             conditions = scenario.describe_conditions()
             pending = start_figures(

@@ -42,6 +42,7 @@ import re
 import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib import colormaps
@@ -49,11 +50,13 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
+from matplotlib.layout_engine import ConstrainedLayoutEngine
 from matplotlib.lines import Line2D
 from matplotlib.ticker import FuncFormatter, MaxNLocator, NullLocator
 from scipy.integrate import cumulative_trapezoid
 
 from .controllers import PAPER_CONTROLLERS, style
+from .figure_workers import Pending, PendingFigures, figure_names, start_figures, start_in_workers, usable_cores
 from .simulate import SimulationResult
 
 FORMATS = ("png", "pdf", "svg")
@@ -66,10 +69,10 @@ LEGEND_ROWS = 16
 """Legend entries per column; longer legends get more columns."""
 TITLE_WIDTH = 110
 """Characters per line of a figure title; longer titles wrap."""
-GVC_LINE = {"linestyle": "-", "linewidth": 1.8}
-CL_LINE = {"linestyle": "--", "linewidth": 1.8}
-TF_STYLE = {"color": "0.45", "linestyle": ":", "linewidth": 1.2}
-LIMIT_STYLE = {"linestyle": "-.", "linewidth": 0.9, "alpha": 0.8}
+GVC_LINE: dict[str, Any] = {"linestyle": "-", "linewidth": 1.8}
+CL_LINE: dict[str, Any] = {"linestyle": "--", "linewidth": 1.8}
+TF_STYLE: dict[str, Any] = {"color": "0.45", "linestyle": ":", "linewidth": 1.2}
+LIMIT_STYLE: dict[str, Any] = {"linestyle": "-.", "linewidth": 0.9, "alpha": 0.8}
 MINOR_DECADES = 2.0
 """Log axes spanning more decades than this have no minor ticks (unlabelled there; a third of the drawing)."""
 DASHES = ("-", "--", "-.", ":")
@@ -143,8 +146,8 @@ def joint_colors(n: int) -> list[str]:
     """n distinct colours, joint k -> entry k: matplotlib's ten (C0-C9), then the light tints of
     tab20 (20 in all), beyond that n evenly spaced hues of the turbo colormap."""
     if n <= 20:
-        tab20 = colormaps["tab20"].colors
-        return [to_hex(c) for c in (*tab20[::2], *tab20[1::2])][:n]
+        tab20 = colormaps["tab20"]
+        return [to_hex(tab20(i)) for i in (*range(0, 20, 2), *range(1, 20, 2))][:n]
     return [to_hex(c) for c in colormaps["turbo"](np.linspace(0.03, 0.97, n))]
 
 
@@ -203,8 +206,8 @@ def _title(what: str, label: str | None, conditions: str | None) -> str:
 
 
 def _new_figure(title: str) -> tuple[Figure, list[Axes]]:
-    fig = Figure(figsize=FIGSIZE, dpi=DPI, layout="constrained")
-    fig.get_layout_engine().set(w_pad=0.04, h_pad=0.04, wspace=0.02, hspace=0.04)
+    layout = ConstrainedLayoutEngine(w_pad=0.04, h_pad=0.04, wspace=0.02, hspace=0.04)
+    fig = Figure(figsize=FIGSIZE, dpi=DPI, layout=layout)
     FigureCanvasAgg(fig)
     axes = fig.subplots(2, 2).ravel().tolist()
     fig.suptitle(title, fontsize=14)
@@ -483,7 +486,7 @@ def figure4(
     colors = joint_colors(n)
     has_gvc = gvc is not None and gvc.u is not None
 
-    if has_gvc:
+    if gvc is not None and has_gvc:
         _time_axes(a, r"(a) Euclidean norm $\|\Upsilon^{-1}\|_2$, GVC", r"$\|\Upsilon^{-1}\|_2$ [-]", t_f)
         _series(a, gvc.t, gvc.yinv_norm, **{**_look(gvc, 0), "label": r"$\|\Upsilon^{-1}\|_2$"})
         a.axhline(1.0, color="k", linewidth=1.0, linestyle="-.", label="1", gid="one")
@@ -497,13 +500,12 @@ def figure4(
     b.set_ylabel(r"$u_k$, $v_k$ [rad/s]")
     b.grid(True, alpha=0.3)
     b.xaxis.set_major_locator(MaxNLocator(nbins=6))  # errors print long (-0.175): fewer ticks, none overlap
-    handles = []
+    handles: list[Line2D] = []
     for r, y_name, line_style, sym in ((gvc, "u", "-", "u"), (classical, "v", "--", "v")):
-        y = None if r is None else getattr(r, y_name)
-        if y is None:
+        if r is None or (y := getattr(r, y_name)) is None:
             continue
         i_f = None if t_f is None else r.index(t_f)
-        lines = []
+        lines: list[Line2D] = []
         for k in range(n):
             rows = decimate_path(r.e[:, k], y[:, k])
             lines += b.plot(
@@ -521,7 +523,7 @@ def figure4(
         handles.append(b.plot([], [], "o", color="0.3", markersize=4, label=r"at $t_f$", gid="legend")[0])
     _legend(b, handles)
 
-    if has_gvc:
+    if gvc is not None and has_gvc:
         _time_axes(
             c,
             r"(c) kinetic energy $\frac{1}{2}N_k u_k^2$ of each quasi-velocity and total $K$, GVC",
@@ -600,6 +602,8 @@ def taskspace(
     if not runs:
         raise ValueError("no task-space positions to plot; give results of gvc_pin.scenario.run")
     ref = runs[0]
+    x_des = ref.x_des
+    assert x_des is not None  # runs holds the results with a task-space path only
     t_f = _end_of_motion(ref, t_f)
     what = f"Task space: the path of frame {ref.frame!r} and its error" if ref.frame else "Task space"
     fig, (a, b, c, d) = _new_figure(_title(what, label, _conditions(conditions, *runs)))
@@ -610,14 +614,15 @@ def taskspace(
         ax.set_ylabel(f"{'xyz'[j]} [m]")
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(True, alpha=0.3)
-        keep = decimate_path(ref.x_des[:, i], ref.x_des[:, j])
-        ax.plot(ref.x_des[keep, i], ref.x_des[keep, j], color="black", linewidth=2.4, label=r"desired $x_d$")
+        keep = decimate_path(x_des[:, i], x_des[:, j])
+        ax.plot(x_des[keep, i], x_des[keep, j], color="black", linewidth=2.4, label=r"desired $x_d$")
     _time_axes(d, r"(d) task-space error $\|x_d - x\|$ (log scale)", r"$\|x_d - x\|$ [m]", t_f, log=True)
     for index, (name, r) in enumerate(results.items()):
         if r.x is None:
             continue
         s = style(name, index)
-        line = {"color": s.color, "label": s.label, "linewidth": 1.4, "linestyle": DASHES[index % len(DASHES)]}
+        line: dict[str, Any] = {"color": s.color, "label": s.label, "linewidth": 1.4}
+        line["linestyle"] = DASHES[index % len(DASHES)]
         for ax, i, j, _ in views:
             keep = decimate_path(r.x[:, i], r.x[:, j])
             ax.plot(r.x[keep, i], r.x[keep, j], **line)
@@ -720,112 +725,102 @@ def save_figures(
 ) -> list[Path]:
     """Write the :func:`figures` as ``out_dir/<name>.<fmt>`` (``figure2``-``figure4`` when the
     paper's pair was run, ``comparison`` always), or only those in ``names``; returns the paths.
-    PNGs are compressed lightly (zlib level 1): a fifth of the encoding time for files about a
-    third larger."""
+    Each figure is made, written (:func:`write_figure`) and let go before the next."""
     if fmt not in FORMATS:
         raise ValueError(f"unknown figure format {fmt!r}; choose one of {', '.join(FORMATS)}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    made = figures(results, t_f=t_f, label=label, conditions=conditions, names=names, t_range=t_range)
-    for name, fig in made.items():
-        path = out / f"{name}.{fmt}"
-        fig.savefig(path, dpi=dpi, format=fmt, **({"pil_kwargs": {"compress_level": 1}} if fmt == "png" else {}))
-        paths.append(path)
+    for name in figure_names(results) if names is None else [n for n in figure_names(results) if n in names]:
+        (fig,) = figures(results, t_f=t_f, label=label, conditions=conditions, names=(name,), t_range=t_range).values()
+        paths.append(write_figure(fig, out / f"{name}.{fmt}", fmt, dpi))
     return paths
 
 
-def figure_names(results: Mapping[str, SimulationResult]) -> list[str]:
-    """The names of the figures :func:`figures` makes of these results, in order."""
-    paired = all(name in results for name in PAPER_CONTROLLERS)
-    task = any(getattr(r, "x", None) is not None for r in results.values())
-    return [*(FIGURES if paired else ()), "comparison", *(("taskspace",) if task else ())]
+PAD = 0.04
+"""Inches of free space around each panel with its texts, and the figure's edge (:func:`place`)."""
 
 
-class Pending:
-    """Work handed to forked worker processes (:func:`start_in_workers`); :meth:`result` waits
-    and returns the workers' results in order, or raises what a worker raised."""
-
-    def __init__(self, jobs, pool):
-        self._jobs, self._pool = jobs, pool
-
-    def result(self) -> list:
-        try:
-            return [job.result() if self._pool is not None else job for job in self._jobs]
-        finally:
-            self.cancel()
-
-    def cancel(self) -> None:
-        """Stop what has not started and wait for what has (so nothing is written afterwards)."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-
-
-def usable_cores() -> int:
-    """The cores this process may run on."""
-    import os
-
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-
-
-def start_in_workers(function, groups: list[tuple], workers: int | None = None) -> Pending:
-    """``function(*group)`` for every group, in up to ``workers`` forked processes (default: one
-    per usable core, at most one per group). A forked worker starts with everything its parent
-    imported and holds, so it costs milliseconds. Where processes cannot be forked (macOS,
-    Windows) or one worker is all there is, the groups run here, before this returns."""
-    import multiprocessing
-
-    n = min(len(groups), usable_cores() if workers is None else workers)
-    if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
-        return Pending([function(*group) for group in groups], None)
-    from concurrent.futures import ProcessPoolExecutor
-
-    pool = ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("fork"))
-    try:
-        jobs = [pool.submit(function, *group) for group in groups]
-    except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
-        raise
-    return Pending(jobs, pool)
+def place(fig: Figure) -> bool:
+    """Lay out a grid of panels (``fig.subplots``) and its title in one measurement of their
+    texts, as the constrained layout does in two: each panel's extent with its ticks, labels,
+    title and outside legend (``get_tightbbox``) gives the margins of its row and column, and
+    equal panels fill the rest, :data:`PAD` apart. Returns False (nothing changed) for figures
+    that are not such a grid, or whose texts leave no room for the panels."""
+    specs = [ax.get_subplotspec() for ax in fig.axes]
+    if not specs or any(spec is None for spec in specs):
+        return False
+    grids = {spec.get_gridspec() for spec in specs if spec is not None}
+    cells = [(spec.rowspan, spec.colspan) for spec in specs if spec is not None]
+    if len(grids) != 1 or any(len(rows) != 1 or len(cols) != 1 for rows, cols in cells):
+        return False
+    nrows, ncols = next(iter(grids)).get_geometry()
+    at = [(rows.start, cols.start) for rows, cols in cells]
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]  # an Agg canvas (_new_figure)
+    width, height, pad = fig.bbox.width, fig.bbox.height, PAD * fig.dpi
+    left, right, top, bottom = np.zeros(ncols), np.zeros(ncols), np.zeros(nrows), np.zeros(nrows)
+    for ax, (r, c) in zip(fig.axes, at, strict=True):
+        box, outer = ax.get_window_extent(renderer), ax.get_tightbbox(renderer)
+        if outer is None:
+            continue
+        left[c], right[c] = max(left[c], box.x0 - outer.x0), max(right[c], outer.x1 - box.x1)
+        top[r], bottom[r] = max(top[r], outer.y1 - box.y1), max(bottom[r], box.y0 - outer.y0)
+    title = next((t for t in fig.texts if fig.get_suptitle() and t.get_text() == fig.get_suptitle()), None)
+    head = pad
+    if title is not None:
+        title.set(y=1.0 - pad / height, verticalalignment="top")
+        head += title.get_window_extent(renderer).height + pad
+    gap = 2 * pad
+    w = (width - 2 * pad - left.sum() - right.sum() - gap * (ncols - 1)) / ncols
+    h = (height - head - pad - top.sum() - bottom.sum() - gap * (nrows - 1)) / nrows
+    if w < 0.2 * width / ncols or h < 0.2 * height / nrows:
+        return False
+    x0 = pad + np.concatenate([[0.0], np.cumsum(left + w + right + gap)[:-1]]) + left
+    y1 = height - head - np.concatenate([[0.0], np.cumsum(top + h + bottom + gap)[:-1]]) - top
+    fig.set_layout_engine("none")
+    for ax, (r, c) in zip(fig.axes, at, strict=True):
+        ax.set_position((x0[c] / width, (y1[r] - h) / height, w / width, h / height))
+    return True
 
 
-class PendingFigures:
-    """The figures of :func:`start_figures`: :meth:`result` waits for them and returns their
-    paths in :func:`figure_names` order."""
-
-    def __init__(self, pending: Pending, order: list[Path]):
-        self._pending, self._order = pending, order
-
-    def result(self) -> list[Path]:
-        done = {p for paths in self._pending.result() for p in paths}
-        return [p for p in self._order if p in done]
-
-    def cancel(self) -> None:
-        self._pending.cancel()
-
-
-def start_figures(
-    results: Mapping[str, SimulationResult], out_dir: str | Path, fmt: str = "png", workers: int | None = None, **kw
-) -> PendingFigures:
-    """Start :func:`save_figures` in worker processes (:func:`start_in_workers`, one figure or
-    more each), so the figures are drawn while the caller writes its other files, and on two
-    cores in about half the time."""
-    names = figure_names(results)
-    out = Path(out_dir)
-    n = min(len(names), usable_cores() if workers is None else workers)
-    # the costliest first, spread over the workers: on two, figure 4 + figure 2 and comparison + figure 3
-    groups = [(results, out, fmt, names[::-1][i :: max(n, 1)], kw) for i in range(max(n, 1))]
-    return PendingFigures(start_in_workers(_save_group, groups, n), [out / f"{name}.{fmt}" for name in names])
+def write_figure(fig: Figure, path: Path, fmt: str = "png", dpi: float | None = None) -> Path:
+    """Write ``fig`` to ``path``, drawn once: a grid of panels laid out by :func:`place` (one
+    measurement of the texts), any other figure by its layout engine, once (a figure saved with
+    its engine on is laid out in two measurements, then drawn). PNGs are compressed lightly
+    (zlib level 1): a fifth of the encoding time for files about a third larger."""
+    if dpi is not None and dpi != fig.dpi:
+        fig.set_dpi(dpi)
+    engine = fig.get_layout_engine()
+    if engine is not None and not (isinstance(engine, ConstrainedLayoutEngine) and place(fig)):
+        engine.execute(fig)
+        fig.set_layout_engine("none")
+    options: dict[str, Any] = {"pil_kwargs": {"compress_level": 1}} if fmt == "png" else {}
+    fig.savefig(path, format=fmt, **options)
+    return path
 
 
-def _save_group(results, out: Path, fmt: str, names: list[str], kw: dict) -> list[Path]:
-    """One worker's share of :func:`start_figures`."""
-    return save_figures(results, out, fmt, names=names, **kw)
+def rehearse() -> None:
+    """Draw a small figure with the texts the figures use (mathtext, both fonts, a legend), so
+    matplotlib's parser, fonts and caches are ready before the first figure of a run (what the
+    process of :func:`gvc_pin.figure_workers.prestart` does while the run is simulated)."""
+    fig, axes = _new_figure(_title("Rehearsal", "robot", "conditions"))
+    t = np.linspace(0.0, 1.0, 50)
+    for k, ax in enumerate(axes):
+        _time_axes(ax, r"(a) $\|\tilde\theta\|$ and $\dot\theta_k$", r"$\tau_k$ [N m]", 0.5, log=k == 3)
+        _joint_series(ax, t, np.column_stack([t + 0.1, 2 * t + 0.1]), r"\tilde\theta_{{{k}}}")
+        _legend(ax)
+    _finish(fig)
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        engine.execute(fig)
+    fig.canvas.draw()
 
 
 __all__ = [
     "FORMATS",
     "MAX_POINTS",
+    "Pending",
+    "PendingFigures",
     "comparison",
     "decimate",
     "decimate_path",
@@ -836,6 +831,8 @@ __all__ = [
     "figures",
     "infer_t_f",
     "joint_colors",
+    "place",
+    "rehearse",
     "save_figures",
     "save_taskspace",
     "set_time_range",
@@ -843,4 +840,6 @@ __all__ = [
     "start_in_workers",
     "taskspace",
     "torque_limit",
+    "usable_cores",
+    "write_figure",
 ]

@@ -436,12 +436,24 @@ def many_joint_figures(n=14):
     return plots.figures(results, label="a robot with a long name", conditions=conditions)
 
 
+def placed(figures: dict) -> dict:
+    """The figures as :func:`gvc_pin.plots.save_figures` writes them: laid out by plots.place."""
+    for name, fig in figures.items():
+        assert plots.place(fig), name
+    return figures
+
+
 @pytest.fixture(scope="module")
-def many():
-    return {"paper": None, "14 joints": many_joint_figures()}
+def many(paper):
+    return {
+        "paper": None,
+        "14 joints": many_joint_figures(),
+        "paper, placed": placed(plots.figures(paper[1], t_f=1.0)),
+        "14 joints, placed": placed(many_joint_figures()),
+    }
 
 
-@pytest.mark.parametrize("which", ["paper", "14 joints"])
+@pytest.mark.parametrize("which", ["paper", "14 joints", "paper, placed", "14 joints, placed"])
 def test_legends_cover_no_data_and_every_text_is_inside_the_figure(figs, many, which):
     for name, fig in (figs if which == "paper" else many[which]).items():
         renderer = rendered(fig)

@@ -257,7 +257,7 @@ def heatmaps(df: pd.DataFrame, metric: str, x: str, y: str, ratio: tuple[str, st
         image = _panel(ax, grid, style(name, k).label, norm, controller=name, why=why, annotate=annotate)
     if image is not None:
         bar = fig.colorbar(image, cax=fig.add_axes(shared_bar), label=_label(metric))
-        if isinstance(norm, LogNorm) and norm.vmax / norm.vmin > 100:
+        if isinstance(norm, LogNorm) and norm.vmin and norm.vmax and norm.vmax / norm.vmin > 100:
             bar.ax.yaxis.set_major_formatter(FuncFormatter(power_of_ten))  # plain text, no mathtext to typeset
             bar.ax.yaxis.set_minor_locator(NullLocator())
     if ratio is not None:
@@ -306,7 +306,7 @@ def by_axis(df: pd.DataFrame, metric: str, x: str) -> Figure:
     controller. Over K_D, the laws whose K_D is a rate (nqv, 1/s) get a panel and axis of their
     own: a rate and a torque gain share no axis."""
     names = controllers_of(df)
-    groups = {}
+    groups: dict[str, list[str]] = {}
     for name in names:
         groups.setdefault(kd_unit(name) if x == "kd" else "", []).append(name)
     fig = _figure(max(5.0, 0.5 * df[x].nunique() + 2) * len(groups), 4.0)
@@ -391,12 +391,12 @@ def _planned(study: Study, metrics: list[str]) -> list[tuple[str, str, str]]:
 
 def _save_metrics(df, study, folder: Path, fmt: str, ratio, metrics: list[str]) -> list[Path]:
     """One worker's share of :func:`save_study_figures`."""
-    paths = []
-    for name, fig in study_figures(df, study, ratio, metrics).items():
-        path = folder / f"{name}.{fmt}"
-        fig.savefig(path, format=fmt, **({"pil_kwargs": {"compress_level": 1}} if fmt == "png" else {}))
-        paths.append(path)
-    return paths
+    from ..plots import write_figure
+
+    return [
+        write_figure(fig, folder / f"{name}.{fmt}", fmt)
+        for name, fig in study_figures(df, study, ratio, metrics).items()
+    ]
 
 
 __all__ = ["by_axis", "distributions", "heatmaps", "save_study_figures", "study_figures"]

@@ -101,12 +101,9 @@ def save_tune_figures(df: pd.DataFrame, tune: Tune, out: Path, fmt: str = "png")
             figures[f"history_{m}"] = history(df, tune, m)
     else:
         figures["history"] = history(df, tune)
-    paths = []
-    for name, fig in figures.items():
-        path = folder / f"{name}.{fmt}"
-        fig.savefig(path, dpi=DPI)
-        paths.append(path)
-    return paths
+    from ..plots import write_figure
+
+    return [write_figure(fig, folder / f"{name}.{fmt}", fmt, DPI) for name, fig in figures.items()]
 
 
 __all__ = ["fronts", "history", "save_tune_figures"]

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -102,7 +103,7 @@ def _toml_value(value: Any) -> str:
     raise ValueError(f"{value!r} cannot be written to TOML")
 
 
-def to_toml(options: dict[str, Any], comments: list[str] = ()) -> str:
+def to_toml(options: dict[str, Any], comments: Sequence[str] = ()) -> str:
     """A gvc-sim scenario file of ``options`` (CLI names; floats in their shortest exact form)."""
     lines = [f"# {c}" for c in comments]
     lines += [f"{key} = {_toml_value(value)}" for key, value in options.items()]
@@ -175,17 +176,18 @@ def comparison(out: Path, tune: Tune, winners: dict[str, pd.Series], fmt: str = 
         results[name] = result
         summary.update(summarize({name: result}, scenario))
         paths.append(result.to_csv(folder / f"{name}.csv"))
-    if not results:
+    if not results or robot is None or scenario is None:
         return "", []
     text = format_table(summary)
     (folder / "table.txt").write_text(text + "\n", encoding="utf-8")
     (folder / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n", encoding="utf-8")
     paths += [folder / "table.txt", folder / "summary.json"]
     if plots:
-        from ..plots import save_figures
+        from ..figure_workers import start_figures  # drawn in worker processes, one per core
 
         conditions = "tuned gains" + (f", {scenario.describe_conditions()}" if scenario.describe_conditions() else "")
-        paths += save_figures(results, folder, fmt, t_f=scenario.t_f, label=robot.name, conditions=conditions)
+        kw: dict[str, Any] = {"t_f": scenario.t_f, "label": robot.name, "conditions": conditions}
+        paths += start_figures(results, folder, fmt, prestarted=False, **kw).result()
     return text, paths
 
 

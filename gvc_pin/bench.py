@@ -19,14 +19,14 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
-from .controllers import PAPER_CONTROLLERS, available_controllers
+from .controllers import PAPER_CONTROLLERS, Controller, available_controllers
 from .gvc import ORDERINGS
 from .metrics import metrics
 from .robot import Robot, load_robot
@@ -190,7 +190,7 @@ def scaling_row(robot: Robot, scenario: Scenario, steps: int = 200) -> dict[str,
     built = controllers_of(model, scenario, PAPER_CONTROLLERS)
     timed = median_us({**_raw_calls(model, q, v), **{n: _torque_call(c, scenario, q, v) for n, c in built.items()}})
     short = scenario.with_(duration=steps * scenario.dt)
-    step = {name: [] for name in PAPER_CONTROLLERS}
+    step: dict[str, list[float]] = {name: [] for name in PAPER_CONTROLLERS}
     for _ in range(3):
         for name in PAPER_CONTROLLERS:
             step[name].append(run(robot, short, (name,))[name].wall_time / steps * 1e6)
@@ -262,7 +262,7 @@ STUDY_RUNS = 1000
 """Runs per law of ``--bench-batch``'s gain study."""
 
 
-def _batchable(model: pin.Model, scenario: Scenario) -> dict[str, object]:
+def _batchable(model: pin.Model, scenario: Scenario) -> dict[str, Controller]:
     """One built controller of every registered law that has a batched form (the ordering of
     ``scenario``), by name."""
     from .batch import can_batch
@@ -395,10 +395,13 @@ controller = "classical,gvc"
 duration = {duration!r}
 dt = {dt!r}
 [grid]
-kd = {{start = 3, stop = 30, num = 25}}
-lambda = {{start = 4, stop = 43, num = 40}}
+kd = {{start = 3, stop = 30, num = {kd_num}}}
+lambda = {{start = 4, stop = 43, num = {lambda_num}}}
 """
-"""``--bench-batch``'s gain study: the paper's scenario, both paper laws, 25 K_D x 40 Λ = 1000 runs."""
+"""``--bench-batch``'s gain study: the paper's scenario, both paper laws, :data:`GAIN_GRID` =
+25 K_D x 40 Λ = 1000 runs."""
+GAIN_GRID = (25, 40)
+"""K_D and Λ values of :data:`GAIN_STUDY`."""
 ROBUST_STUDY = """[base]
 robot = {robot!r}
 controller = "classical,gvc"
@@ -406,39 +409,70 @@ model-error = 20
 duration = {duration!r}
 dt = {dt!r}
 [random]
-n = 500
+n = {draws}
 seed = 1
 payload = {{low = 0.0, high = 2.0}}
 """
-"""``--bench-batch``'s robustness study: 500 draws of ±20 % model error with a 0-2 kg payload at
-the tool, both paper laws: every run has a plant of its own."""
+"""``--bench-batch``'s robustness study: :data:`ROBUST_DRAWS` = 500 draws of ±20 % model error with
+a 0-2 kg payload at the tool, both paper laws: every run has a plant of its own."""
+ROBUST_DRAWS = 500
+"""Draws of :data:`ROBUST_STUDY`."""
 
 
-def study_wall(robot: Robot, scenario: Scenario, text: str, workers: int | None = None) -> float:
-    """Wall seconds of ``gvc-study`` on the study ``text`` (formatted with the robot's URDF and the
-    scenario's duration and step), run as a user runs it: a fresh process, its table and figures."""
+def study_wall(
+    robot: Robot,
+    scenario: Scenario,
+    text: str,
+    workers: int | None = None,
+    plots: bool = True,
+    sizes: Mapping[str, int] | None = None,
+) -> float:
+    """Wall seconds of ``gvc-study`` on the study ``text`` (formatted with the robot's URDF, the
+    scenario's duration and step and ``sizes``: ``kd_num``, ``lambda_num``, ``draws``), run as a
+    user runs it: a fresh process, its table and (unless not ``plots``) its figures."""
+    sizes = {"kd_num": GAIN_GRID[0], "lambda_num": GAIN_GRID[1], "draws": ROBUST_DRAWS, **(sizes or {})}
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "study.toml"
-        path.write_text(text.format(robot=robot.source, duration=scenario.duration, dt=scenario.dt))
+        path.write_text(text.format(robot=_source(robot), duration=scenario.duration, dt=scenario.dt, **sizes))
         argv = [sys.executable, "-c", "import sys; from gvc_pin.study.cli import main; sys.exit(main())"]
         argv += [str(path), "--out", str(Path(tmp) / "out"), "-q"]
         if workers is not None:
             argv += ["--workers", str(workers)]
+        if not plots:
+            argv.append("--no-plots")
         return _command_wall(argv, tmp)
+
+
+def _source(robot: Robot) -> str:
+    """The robot's URDF as a command run in another folder finds it (a stock name as it is)."""
+    path = Path(robot.source)
+    return str(path.resolve()) if path.is_file() else robot.source
+
+
+def startup_wall(module: str) -> float:
+    """Wall seconds of a fresh interpreter importing ``module`` (a command's fixed start-up), the
+    smaller of two."""
+    with tempfile.TemporaryDirectory() as tmp:
+        return min(_command_wall([sys.executable, "-c", f"import {module}"], tmp) for _ in range(2))
 
 
 def command_per_step(robot: Robot, scenario: Scenario, long: float = 30.0, short: float = 3.0) -> dict[str, float]:
     """The whole ``gvc-sim`` command as a user meets it (a fresh process: both laws, CSVs,
     summary.json and every figure written): (T_long − T_short) per simulated step of both laws,
-    so that the fixed costs (start-up, drawing) cancel out; and the figures' share of the short
-    run (the same run with ``--no-plots`` subtracted)."""
-    base = [sys.executable, "-c", "import sys; from gvc_pin.cli import main; sys.exit(main())", robot.source]
+    so that the fixed costs (start-up, drawing) cancel out; the figures' share of each run (the
+    same run with ``--no-plots`` subtracted), and what a step costs without them."""
+    base = [sys.executable, "-c", "import sys; from gvc_pin.cli import main; sys.exit(main())", _source(robot)]
     base += ["--dt", repr(scenario.dt), "-q"] + (["--lock", ",".join(robot.locked)] if robot.locked else [])
-    runs = {"short": [short], "long": [long], "bare": [short, "--no-plots"]}
+    runs: dict[str, tuple[float, list[str]]] = {
+        "short": (short, []),
+        "long": (long, []),
+        "bare": (short, ["--no-plots"]),
+        "long bare": (long, ["--no-plots"]),
+    }
     wall: dict[str, list[float]] = {key: [] for key in runs}
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(2):  # interleaved; the smaller of each counts
-            for key, (duration, *extra) in runs.items():
+            for key, (duration, extra) in runs.items():
                 argv = [*base, "--duration", repr(duration), *extra, "--out", "out"]
                 wall[key].append(_command_wall(argv, tmp))
     steps = round((long - short) / scenario.dt)
@@ -451,24 +485,60 @@ def command_per_step(robot: Robot, scenario: Scenario, long: float = 30.0, short
         f"{short:g} s run without figures (--no-plots) [s]": t["bare"],
         f"the figures' share of the {short:g} s run [s]": figures,
         f"the figures' share of the {short:g} s run [%]": 100 * figures / t["short"],
+        f"{long:g} s run without figures (--no-plots) [s]": t["long bare"],
+        f"the figures' share of the {long:g} s run [s]": t["long"] - t["long bare"],
+        "per step without figures, both laws [µs]": (t["long bare"] - t["bare"]) / steps * 1e6,
     }
 
 
+def _run_per_step(robot: Robot, scenario: Scenario, long: float = 30.0, short: float = 3.0) -> float:
+    """µs per simulated step of both laws of :func:`gvc_pin.scenario.run` in this process, every
+    result recorded: (T_long − T_short) per step, the smaller of two."""
+    walls = {}
+    for duration in (short, long):
+        walls[duration] = min(_run_wall(robot, scenario.with_(duration=duration)) for _ in range(2))
+    return (walls[long] - walls[short]) / round((long - short) / scenario.dt) * 1e6
+
+
+def _run_wall(robot: Robot, scenario: Scenario) -> float:
+    start = time.perf_counter()
+    run(robot, scenario, PAPER_CONTROLLERS)
+    return time.perf_counter() - start
+
+
+def _gap(ratio: float, target: float, wall: float, allowed: float) -> dict[str, float]:
+    """The row that says how far a whole command misses its target, in seconds (none when it
+    meets it)."""
+    return {"MISSES the target: over it by [s]": wall - allowed} if ratio > target else {}
+
+
 @one_blas_thread
-def bench_batched(robot: Robot, scenario: Scenario) -> dict[str, dict[str, float]]:
+def bench_batched(
+    robot: Robot,
+    scenario: Scenario,
+    gain_grid: tuple[int, int] = GAIN_GRID,
+    draws: int = ROBUST_DRAWS,
+    command: tuple[float, float] = (3.0, 30.0),
+) -> dict[str, dict[str, float]]:
     """The table of ``gvc-sim --bench-batch``: three whole commands against the shared floor
     (``minimal_loop.py``, timed in the same run: before, between and after them), each a ratio
-    with its target, then the gain study in process (the batched integration with every result
-    and its metrics, as a study's worker builds them):
+    with its target and, under it, what its time is made of, measured in the same run (and, when
+    it misses the target, by how many seconds):
 
-    1. ``gvc-study`` on :data:`GAIN_STUDY` (1000 runs x 2 laws) / 1000 naive runs (target 1/15);
-    2. ``gvc-study`` on :data:`ROBUST_STUDY` (500 runs x 2 laws, a plant each) / 500 naive runs
-       (target 1/6);
-    3. one ``gvc-sim`` command, (T30 − T3) per step / the naive loop's step (target 0.5).
+    1. ``gvc-study`` on :data:`GAIN_STUDY` (``gain_grid``, 1000 runs x 2 laws) / 1000 naive runs
+       (target 1/15): start-up, the batched integration and the results' metrics (timed here, in
+       process, shared over the study's workers), the rest (orchestration: workers, batches,
+       tables) and the figures (the study minus the same with ``--no-plots``);
+    2. ``gvc-study`` on :data:`ROBUST_STUDY` (``draws``, 500 runs x 2 laws, a plant each) / 500
+       naive runs (target 1/6): start-up, the runs' ``pin.aba`` (one per run and RK4 stage, at
+       its per-call cost timed here), the rest (the laws, orchestration, tables) and the figures;
+    3. one ``gvc-sim`` command (``command``: T3 and T30), (T30 − T3) per step / the naive loop's
+       step (target 0.5): the simulation in process per step, the files, and the figures' share.
 
     A naive run is both laws of the floor over the scenario's duration."""
     from .batch import simulate_batch
     from .plant import nominal
+    from .study.execute import default_workers
 
     warm_up()
     steps = len(time_grid(scenario.duration, scenario.dt)) - 1
@@ -478,29 +548,26 @@ def bench_batched(robot: Robot, scenario: Scenario) -> dict[str, dict[str, float
         floors.append(sum(floor_us(robot.source, scenario.duration).values()))
         return floors[-1]
 
+    sizes = {"kd_num": gain_grid[0], "lambda_num": gain_grid[1], "draws": draws}
     naive_step()
-    gain = study_wall(robot, scenario, GAIN_STUDY)
+    gain = study_wall(robot, scenario, GAIN_STUDY, sizes=sizes)
+    gain_bare = study_wall(robot, scenario, GAIN_STUDY, plots=False, sizes=sizes)
     naive_step()
-    robust = study_wall(robot, scenario, ROBUST_STUDY)
+    robust = study_wall(robot, scenario, ROBUST_STUDY, sizes=sizes)
+    robust_bare = study_wall(robot, scenario, ROBUST_STUDY, plots=False, sizes=sizes)
     naive_step()
-    command = command_per_step(robot, scenario)
+    short, long = command
+    whole_command = command_per_step(robot, scenario, long=long, short=short)
     naive_step()
     floor = statistics.median(floors)
     naive_run_s = floor * steps * 1e-6
-    whole = {
-        "naive run, both laws (minimal_loop.py, median of 4) [s]": naive_run_s,
-        "gvc-study, gain study, 1000 runs x 2 laws [s]": gain,
-        "  ratio to 1000 naive runs (target <= 1/15 = 0.067)": gain / (1000 * naive_run_s),
-        "gvc-study, robustness study, 500 runs x 2 laws [s]": robust,
-        "  ratio to 500 naive runs (target <= 1/6 = 0.167)": robust / (500 * naive_run_s),
-        **{f"gvc-sim command, {k}": v for k, v in command.items()},
-        "  ratio to the naive loop's step (target <= 0.5)": command["per step, both laws [µs]"] / floor,
-    }
-    model, B = robot.model, STUDY_RUNS
+    start_study = startup_wall("gvc_pin.study.cli")
+
+    model, B = robot.model, gain_grid[0] * gain_grid[1]
     q0, _ = scenario.initial_state(model)
     plant = nominal(model)
     study: dict[str, float] = {}
-    total = 0.0
+    total = integration = 0.0
     for name in PAPER_CONTROLLERS:
         ctrls = _gain_controllers(model, scenario, name, B)
         start = time.perf_counter()
@@ -512,17 +579,68 @@ def bench_batched(robot: Robot, scenario: Scenario) -> dict[str, dict[str, float
         wall = time.perf_counter() - start
         assert len(rows) == B
         total += wall
+        integration += out.wall_time
         study[f"{name}: {B} runs batched, results and metrics [s]"] = wall
         study[f"{name}: of which the integration [s]"] = out.wall_time
     study["both laws, per run and step [µs]"] = total / (2 * B * steps) * 1e6
     study[f"  ratio to {B} naive runs"] = total / (B * naive_run_s)
-    title = f"whole commands against the shared floor ({scenario.duration:g} s at dt = {scenario.dt:g})"
-    return {title: whole, f"in process: {B} runs x 2 laws, K_D 3 to 30, the batched integration": study}
+
+    workers = default_workers()  # gvc-study's
+    q, _ = scenario.initial_state(model)
+    aba_us = median_us(_raw_calls(model, q, np.full(model.nv, 0.7)), repeat=7)["aba"]
+    aba = 4 * steps * 2 * draws * aba_us * 1e-6 / workers
+    in_process = _run_per_step(robot, scenario, long=long, short=short)
+    per_step = whole_command["per step, both laws [µs]"]
+    bare_step = whole_command["per step without figures, both laws [µs]"]
+    gain_ratio, robust_ratio, command_ratio = gain / (B * naive_run_s), robust / (draws * naive_run_s), per_step / floor
+    floor_title = f"whole commands against the shared floor ({scenario.duration:g} s at dt = {scenario.dt:g})"
+    gain_rows = {
+        "wall time [s]": gain,
+        f"ratio to {B} naive runs (target <= 1/15 = 0.067)": gain_ratio,
+        **_gap(gain_ratio, 1 / 15, gain, B * naive_run_s / 15),
+        "  made of: start-up (interpreter and imports) [s]": start_study,
+        f"  made of: batched integration (in process) / {workers} workers [s]": integration / workers,
+        f"  made of: results and metrics (in process) / {workers} workers [s]": (total - integration) / workers,
+        "  made of: the rest: workers, batches, tables (--no-plots minus the above) [s]": (
+            gain_bare - start_study - total / workers
+        ),
+        "  made of: figures (the study minus --no-plots) [s]": gain - gain_bare,
+    }
+    robust_rows = {
+        "wall time [s]": robust,
+        f"ratio to {draws} naive runs (target <= 1/6 = 0.167)": robust_ratio,
+        **_gap(robust_ratio, 1 / 6, robust, draws * naive_run_s / 6),
+        "  made of: start-up (interpreter and imports) [s]": start_study,
+        f"  made of: pin.aba, 4 per run and step ({aba_us:.2f} µs each) / {workers} workers [s]": aba,
+        "  made of: the rest: the laws, workers, tables (--no-plots minus the above) [s]": (
+            robust_bare - start_study - aba
+        ),
+        "  made of: figures (the study minus --no-plots) [s]": robust - robust_bare,
+        "  pin.aba's share of the study [%]": 100 * aba / robust,
+    }
+    command_rows = {
+        **whole_command,
+        "ratio to the naive loop's step (target <= 0.5)": command_ratio,
+        **({"MISSES the target: over it per step by [µs]": per_step - 0.5 * floor} if command_ratio > 0.5 else {}),
+        "  made of: the run in process (both laws, everything recorded) per step [µs]": in_process,
+        "  made of: the files and the rest (--no-plots per step minus the above) [µs]": bare_step - in_process,
+        "  made of: figures (per step with them minus --no-plots) [µs]": per_step - bare_step,
+    }
+    return {
+        floor_title: {"naive run, both laws (minimal_loop.py, median of 4) [s]": naive_run_s},
+        f"1. gvc-study, gain study, {B} runs x 2 laws": gain_rows,
+        f"2. gvc-study, robustness study, {draws} runs x 2 laws, a plant each": robust_rows,
+        f"3. one gvc-sim command, (T{long:g} - T{short:g}) per step": command_rows,
+        f"in process: {B} runs x 2 laws, K_D 3 to 30, the batched integration": study,
+    }
 
 
 def format_bench_batched(robot: Robot, table: dict[str, dict[str, float]]) -> str:
-    lines = [f"{robot.name}: nv = {robot.nv}, batched lock-step simulation, in one process"]
+    """The ``--bench-batch`` table: each section's rows, a ratio's gap and what its time is made
+    of indented under it."""
+    lines = [f"{robot.name}: nv = {robot.nv}, whole commands as fresh processes, the batched simulation in one"]
+    width = max(62, *(len(name) + 2 for rows in table.values() for name in rows))
     for section, rows in table.items():
         lines.append(f"\n{section}")
-        lines.extend(f"  {name:<62}{value:>12.4g}" for name, value in rows.items())
+        lines.extend(f"  {name:<{width}}{value:>12.4g}" for name, value in rows.items())
     return "\n".join(lines)

@@ -155,15 +155,16 @@ def _panel(
 def _why(df: pd.DataFrame, grid: pd.DataFrame, x: str, y: str, controllers: list[str]) -> list[list[str]]:
     """Why each cell of ``grid`` has no value: a run there diverged, was refused, or none ran."""
     rows = df[df["controller"].isin(controllers) | (df["controller"] == "")]
-    status = rows.groupby([y, x])["status"].agg(set)
-    out = []
-    for yv in grid.index:
-        line = []
-        for xv in grid.columns:
-            seen = status.get((yv, xv), set())
-            line.append("diverged" if "diverged" in seen else "refused" if "refused" in seen else "no run")
-        out.append(line)
-    return out
+    cells = [rows[y], rows[x]]
+    diverged = (rows["status"] == "diverged").groupby(cells).any().to_dict()  # vectorized: no set per cell
+    refused = (rows["status"] == "refused").groupby(cells).any().to_dict()
+    return [
+        [
+            "diverged" if diverged.get((yv, xv)) else "refused" if refused.get((yv, xv)) else "no run"
+            for xv in grid.columns
+        ]
+        for yv in grid.index
+    ]
 
 
 def _hatch_legend(fig: Figure, axes) -> None:

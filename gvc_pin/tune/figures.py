@@ -61,7 +61,8 @@ def history(df: pd.DataFrame, tune: Tune, objective: str | None = None) -> Figur
     ax.set_ylabel(_label(objective))
     ax.set_title(f"best feasible {objective} so far ({tune.trials} trials each, seed {tune.seed})", fontsize="medium")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
+    if ax.get_legend_handles_labels()[0]:  # no feasible trial: no line, no legend (and no warning)
+        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
     return fig
 
 

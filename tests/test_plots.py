@@ -552,3 +552,35 @@ def test_a_log_axis_within_one_decade_still_has_labelled_ticks(paper):
     assert hi / lo < 10
     labels = [t.get_text() for t in ax.get_yticklabels(minor=True) + ax.get_yticklabels() if t.get_visible()]
     assert len([t for t in labels if t]) >= 2, labels
+
+
+# --- the command's figure process ---------------------------------------------------------------
+
+
+def test_the_command_never_imports_matplotlib_and_its_figure_process_draws_every_figure(tmp_path):
+    """gvc-sim forks the figure process before the run (gvc_pin.figure_workers.prestart): the
+    command's own interpreter never imports matplotlib, and every figure is written."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from gvc_pin.cli import main; code = main(sys.argv[1:]); "
+        "print('matplotlib' in sys.modules); sys.exit(code)"
+    )
+    argv = [sys.executable, "-c", code, str(URDF), "--duration", "0.2", "--out", str(tmp_path), "-q"]
+    out = subprocess.run(argv, capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1])
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["False"]
+    written = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert written == sorted(f"{name}.png" for name in ("figure2", "figure3", "figure4", "comparison", "taskspace"))
+
+
+def test_a_run_that_fails_leaves_no_figure_process(tmp_path, capsys):
+    import multiprocessing
+
+    from gvc_pin.cli import main
+
+    assert main([str(tmp_path / "missing.urdf"), "--out", str(tmp_path / "out"), "-q"]) == 2  # after the fork
+    assert "no such file" in capsys.readouterr().err
+    assert not multiprocessing.active_children()
+    assert not list(tmp_path.glob("*.png"))

@@ -3,7 +3,7 @@
 matplotlib takes about a second to import and its first figure costs more than the next, so a
 run's figures are not drawn by the process that simulates it. :func:`prestart` forks one
 process as soon as a command knows it will draw figures: it imports :mod:`gvc_pin.plots` and
-draws a rehearsal figure while the robot is loaded and the run simulated, on a core the
+typesets a rehearsal label (:func:`gvc_pin.plots.rehearse`) while the robot is loaded and the run simulated, on a core the
 simulation leaves idle. :func:`start_figures` hands it the results (pickled through a pipe); it
 forks one worker per usable core from its warmed state, and they draw the figures while the
 caller writes its other files.
@@ -85,7 +85,7 @@ class PendingFigures:
 
 
 class FigureServer:
-    """One forked process that imports :mod:`gvc_pin.plots` and rehearses a figure at once, then
+    """One forked process that imports :mod:`gvc_pin.plots` and rehearses at once, then
     waits for the results to draw (:func:`prestart`). Its answer is the list of the groups'
     paths, as :meth:`Pending.result` gives, or the exception a worker raised."""
 

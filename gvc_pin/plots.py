@@ -800,19 +800,14 @@ def write_figure(fig: Figure, path: Path, fmt: str = "png", dpi: float | None = 
 
 
 def rehearse() -> None:
-    """Draw a small figure with the texts the figures use (mathtext, both fonts, a legend), so
-    matplotlib's parser, fonts and caches are ready before the first figure of a run (what the
-    process of :func:`gvc_pin.figure_workers.prestart` does while the run is simulated)."""
-    fig, axes = _new_figure(_title("Rehearsal", "robot", "conditions"))
-    t = np.linspace(0.0, 1.0, 50)
-    for k, ax in enumerate(axes):
-        _time_axes(ax, r"(a) $\|\tilde\theta\|$ and $\dot\theta_k$", r"$\tau_k$ [N m]", 0.5, log=k == 3)
-        _joint_series(ax, t, np.column_stack([t + 0.1, 2 * t + 0.1]), r"\tilde\theta_{{{k}}}")
-        _legend(ax)
-    _finish(fig)
-    engine = fig.get_layout_engine()
-    if engine is not None:
-        engine.execute(fig)
+    """Typeset one plain and one mathtext label on a tiny canvas, so matplotlib's mathtext
+    parser is built and its fonts loaded before the first figure of a run (what the process of
+    :func:`gvc_pin.figure_workers.prestart` does while the run is simulated; the workers it
+    forks inherit them). A whole rehearsal figure would cost as much as the figure it warms."""
+    fig = Figure(figsize=(1.0, 1.0), dpi=DPI)
+    FigureCanvasAgg(fig)
+    fig.text(0.1, 0.3, r"$\|\dot{\tilde\theta}\|$ [rad/s]", fontsize=8)
+    fig.text(0.1, 0.7, "time t [s] 10⁻³", fontsize=8)
     fig.canvas.draw()
 
 

@@ -1,12 +1,12 @@
 """Figures drawn beside the work: forked worker processes, and one started before the run.
 
-matplotlib takes about a second to import and its first figure costs more than the next, so a
+matplotlib takes about a second to import and its first text costs more than the next, so a
 run's figures are not drawn by the process that simulates it. :func:`prestart` forks one
 process as soon as a command knows it will draw figures: it imports :mod:`gvc_pin.plots` and
-typesets a rehearsal label (:func:`gvc_pin.plots.rehearse`) while the robot is loaded and the run simulated, on a core the
-simulation leaves idle. :func:`start_figures` hands it the results (pickled through a pipe); it
-forks one worker per usable core from its warmed state, and they draw the figures while the
-caller writes its other files.
+typesets a rehearsal label (:func:`gvc_pin.plots.rehearse`) while the robot is loaded and the
+run simulated, on a core the simulation leaves idle. :func:`start_figures` hands it the
+results (pickled through a pipe); it forks one worker per usable core from its warmed state,
+and they draw the figures while the caller writes its other files.
 
 This module imports no matplotlib: the command's own process never does.
 """

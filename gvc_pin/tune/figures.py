@@ -61,7 +61,8 @@ def history(df: pd.DataFrame, tune: Tune, objective: str | None = None) -> Figur
     ax.set_ylabel(_label(objective))
     ax.set_title(f"best feasible {objective} so far ({tune.trials} trials each, seed {tune.seed})", fontsize="medium")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
+    if ax.get_legend_handles_labels()[0]:  # no feasible trial: no line, no legend (and no warning)
+        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
     return fig
 
 
@@ -101,12 +102,9 @@ def save_tune_figures(df: pd.DataFrame, tune: Tune, out: Path, fmt: str = "png")
             figures[f"history_{m}"] = history(df, tune, m)
     else:
         figures["history"] = history(df, tune)
-    paths = []
-    for name, fig in figures.items():
-        path = folder / f"{name}.{fmt}"
-        fig.savefig(path, dpi=DPI)
-        paths.append(path)
-    return paths
+    from ..plots import write_figure
+
+    return [write_figure(fig, folder / f"{name}.{fmt}", fmt, DPI) for name, fig in figures.items()]
 
 
 __all__ = ["fronts", "history", "save_tune_figures"]

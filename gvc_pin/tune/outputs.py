@@ -158,19 +158,18 @@ def write_tables(out: Path, df: pd.DataFrame, tune: Tune) -> list[Path]:
 
 def comparison(out: Path, tune: Tune, winners: dict[str, pd.Series], fmt: str = "png", plots: bool = True):
     """The tuned controllers side by side: each best scenario run as gvc-sim runs it, the
-    comparison table (:func:`gvc_pin.cli.format_table`) in DIR/comparison/table.txt, the numbers
+    comparison table (:func:`gvc_pin.report.format_table`) in DIR/comparison/table.txt, the numbers
     in summary.json, each run's CSV and the figures. Returns (table text, written paths)."""
-    from ..cli import format_table, summarize
+    from ..report import format_table, summarize
     from ..scenario import run
     from ..study.runner import prepare
-    from ..study.spec import to_argv
 
     folder = out / "comparison"
     folder.mkdir(parents=True, exist_ok=True)
     results, summary, paths = {}, {}, []
     scenario = robot = None
     for name, row in winners.items():
-        robot, scenario, _ = prepare(to_argv(best_options(tune, row)))
+        robot, scenario, _ = prepare(best_options(tune, row))
         with np.errstate(all="ignore"):
             result = run(robot, scenario, (name,), on_divergence="return")[name]
         results[name] = result

@@ -16,11 +16,14 @@ from .controllers import (
     make_controller,
     register_controller,
 )
+from .engine.conditions import Conditions
+from .io.csv import read as read_csv
 from .plant import Plant
+from .result import SimulationDiverged, SimulationResult
 from .results import load_results
 from .robot import Robot, RobotError, load_robot
 from .scenario import Scenario, paper_scenario, run
-from .simulate import Conditions, SimulationDiverged, SimulationResult, read_csv, simulate
+from .simulate import simulate
 from .trajectories import Motion, Quintic, make_trajectory, register_trajectory, trajectory_kinds
 
 __version__ = "0.2.0"

@@ -143,9 +143,8 @@ def _integrate(plants, controllers, law, setup: Setup, results: bool, diagnostic
 
 
 def _result(plants, controllers, setup: Setup, rec: Recorder, backend: Batched, i: int, wall: float, diagnostics: bool):
-    Q, V, TAU, TAU_CMD, X = rec.run(i)
     cond = setup.conditions[i]
-    arrays = (Q, V, TAU, TAU_CMD if cond.torque_limit is not None else None, X)
+    arrays = rec.run(i, cond.torque_limit is not None)
     start = (setup.q[i], setup.v[i])
     return build_result(
         plants[i], controllers[i], setup.t, setup.rows, arrays, cond, start, wall, backend.failure[i], diagnostics

@@ -99,8 +99,7 @@ def _integrate(
             _check_torque_shape(controller, backend, float(setup.t[0]))
             raise
         wall_time = time.perf_counter() - start
-        arrays = rec.run(0)
-        arrays = (*arrays[:3], arrays[3] if limited else None, arrays[4])
+        arrays = rec.run(0, limited)
         start_state = (setup.q[0], setup.v[0])
         result = build_result(
             plant, controller, setup.t, setup.rows, arrays, conditions, start_state, wall_time, failure, diagnostics

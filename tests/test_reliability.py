@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import errno
 import json
 from pathlib import Path
@@ -12,7 +13,6 @@ import pytest
 import gvc_pin
 from gvc_pin.cli import main
 from gvc_pin.results import load_results
-from gvc_pin.simulate import SimulationResult
 
 from conftest import YASUKAWA as _YASUKAWA
 
@@ -63,11 +63,11 @@ def test_a_figure_that_cannot_be_drawn_leaves_the_earlier_run_untouched(earlier_
 def test_a_full_disk_leaves_the_earlier_run_untouched(earlier_run, monkeypatch, capsys):
     before = snapshot(earlier_run)
 
-    def full(self, path):
+    def full(result, path, **options):
         Path(path).write_text("t,q_1\n0.0,")
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(SimulationResult, "to_csv", full)
+    monkeypatch.setitem(gvc_pin.io.FORMATS, "csv", dataclasses.replace(gvc_pin.io.FORMATS["csv"], write=full))
     assert main([YASUKAWA, *SHORT, "--kd", "5", "--out", str(earlier_run), "-q"]) == 2
     assert "No space left on device" in error_line(capsys)
     assert snapshot(earlier_run) == before

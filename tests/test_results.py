@@ -271,3 +271,70 @@ def test_unwritable_out_is_one_line_and_exit_2(tmp_path, capsys):
     assert gvc_sim(URDF, "--duration", "0.1", "--out", blocker / "sub", "--no-plots", "-q") == 2
     err = capsys.readouterr().err
     assert err.startswith("gvc-sim: error: cannot write to") and err.count("\n") == 1
+
+
+def test_a_result_is_strict_about_its_attributes(paper):
+    """A misspelled name raises instead of answering None; the recorded quantities are reached
+    through ``recorded`` or their known names (None where the controller does not record them)."""
+    gvc, classical = paper["gvc"], paper["classical"]
+    with pytest.raises(AttributeError, match="e_nrom"):
+        gvc.e_nrom  # noqa: B018
+    with pytest.raises(AttributeError):
+        classical.s_u  # noqa: B018
+    assert gvc.u is gvc.recorded["u"].values and gvc.N is gvc.recorded["N"].values
+    assert classical.u is None and "u" not in classical.recorded
+
+
+def test_a_result_describes_its_run(tmp_path):
+    """Conditions (noise, seed, limit, rate), start state and trajectory are on the result: the
+    start state is the first recorded row, the rate of ``sampled`` is one step per update, and the
+    limit is one value per joint; the CSV's first line keeps the keys it always had."""
+    from gvc_pin import Conditions, simulate
+    from gvc_pin.scenario import controllers_of
+
+    model = load_robot(URDF).model
+    sc = paper_scenario().with_(duration=0.1)
+    gvc = controllers_of(model, sc, ("gvc",))["gvc"]
+    q0, v0 = sc.initial_state(model)[0], np.array([0.1, -0.2, 0.3])
+    given = Conditions(torque_limit=np.array(50.0), noise_q=1e-3, noise_v=2e-3, seed=11)
+    r = simulate(model, gvc, q0, v0, sc.duration, sc.dt, sampled=True, conditions=given)
+    c = r.conditions
+    assert (c.noise_q, c.noise_v, c.seed, c.control_every) == (1e-3, 2e-3, 11, 1)
+    assert c.torque_limit.tolist() == [50.0, 50.0, 50.0] == r.params["torque_limit"]
+    assert np.array_equal(r.q0, q0) and np.array_equal(r.v0, v0)
+    assert np.array_equal(r.q[0], q0) and np.array_equal(r.v[0], v0)
+    assert r.trajectory == gvc.trajectory.spec() and r.trajectory["t_f"] == sc.t_f
+    meta = json.loads(r.to_csv(tmp_path / "gvc.csv").read_text().splitlines()[0].split(" ", 3)[3])
+    assert set(meta) == {"controller", "label", "robot", "joint_names", "dt", "sampled", "record_every", "status",
+                         "message", "params", "recorded"}  # fmt: skip
+    continuous = simulate(model, gvc, q0, None, sc.duration, sc.dt)
+    assert continuous.conditions.control_every == 0 and not continuous.conditions.noisy
+    assert continuous.conditions.torque_limit is None and not continuous.v0.any()
+
+
+def test_a_new_format_is_one_registration(paper, tmp_path, monkeypatch):
+    """The I/O interface alone: a format of the test's own (NPZ of the arrays) registered by name
+    and extension is written and read by ``gvc_pin.io.write``/``read``, and round-trips the bits;
+    CSV goes through the same registry."""
+    from dataclasses import replace
+
+    import gvc_pin.io as gio
+
+    def write(result, path):
+        np.savez(path, **{f: getattr(result, f) for f in ARRAYS[:10]}, controller=result.controller)
+        return path
+
+    def read(path):
+        z = np.load(path)
+        return replace(paper["gvc"], controller=str(z["controller"]), **{f: z[f] for f in ARRAYS[:10]}, recorded={})
+
+    monkeypatch.setitem(gio.FORMATS, "npz", gio.Format("npz", (".npz",), write, read))
+    back = gio.read(gio.write(paper["gvc"], tmp_path / "gvc.npz"))
+    for field in ARRAYS[:10]:
+        assert_same_bits(getattr(paper["gvc"], field), getattr(back, field))
+    csv_back = gio.read(gio.write(paper["classical"], tmp_path / "classical.csv"))
+    assert_same_bits(csv_back.q, paper["classical"].q)
+    with pytest.raises(ValueError, match=r"no result format for \.h5; give one of .*\.csv"):
+        gio.write(paper["gvc"], tmp_path / "gvc.h5")
+    with pytest.raises(ValueError, match="unknown result format 'hdf5'"):
+        gio.read(tmp_path / "gvc.csv", "hdf5")

@@ -108,11 +108,11 @@ def _single_law(ctrl: Controller, accel, act):
     if ctrl.state_size > 0:
         rate = ctrl.torque_and_rate
 
-        def stage(t, q, v, ref, x):
+        def stage_with_rate(t, q, v, ref, x):
             cmd, xd = rate(ws, t, q, v, ref, x)
             return accel(q, v, act(cmd)), xd
 
-        return (lambda t, q, v, ref, x: rate(ws, t, q, v, ref, x)), stage
+        return (lambda t, q, v, ref, x: rate(ws, t, q, v, ref, x)), stage_with_rate
     torque = ctrl.torque
 
     def stage(t, q, v, ref, x):

@@ -108,6 +108,7 @@ class Sensor:
         self.select(np.arange(len(conditions)))
 
     def select(self, rows: np.ndarray) -> None:
+        self.rows: int | np.ndarray
         if self.single:
             self.rows, self.sq, self.sv = 0, self.sq_all[0, 0], self.sv_all[0, 0]
         else:

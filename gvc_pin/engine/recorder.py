@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -12,6 +12,16 @@ from ..plant import Plant
 from ..result import SimulationDiverged, SimulationResult
 from ..trajectories import sample
 from .conditions import Conditions
+
+
+class RunArrays(NamedTuple):
+    """The recorded rows of one run: θ, θ̇, τ applied, τ commanded (None without a torque limit), x."""
+
+    Q: np.ndarray
+    V: np.ndarray
+    TAU: np.ndarray
+    TAU_CMD: np.ndarray | None
+    X: np.ndarray
 
 
 class Recorder:
@@ -43,10 +53,13 @@ class Recorder:
         if self.count and self.rows[self.count - 1] == k:
             self.filled[i] = self.count - 1
 
-    def run(self, i: int) -> tuple[np.ndarray, ...]:
-        """(Q, V, TAU, TAU_CMD, X) of run i, its filled rows, each contiguous."""
+    def run(self, i: int, limited: bool) -> RunArrays:
+        """The filled rows of run i, each contiguous (``limited``: whether it had a torque limit)."""
         m = int(self.filled[i])
-        return tuple(np.ascontiguousarray(a[:m, i]) for a in (self.Q, self.V, self.TAU, self.TAU_CMD, self.X))
+        Q, V, TAU, TAU_CMD, X = (
+            np.ascontiguousarray(a[:m, i]) for a in (self.Q, self.V, self.TAU, self.TAU_CMD, self.X)
+        )
+        return RunArrays(Q, V, TAU, TAU_CMD if limited else None, X)
 
 
 def velocity_names(model: pin.Model) -> list[str]:
@@ -75,7 +88,7 @@ def build_result(
     controller: Controller,
     t_grid: np.ndarray,
     rows: np.ndarray,
-    arrays: Sequence[np.ndarray],
+    arrays: RunArrays,
     conditions: Conditions,
     start: tuple[np.ndarray, np.ndarray],
     wall_time: float,
@@ -127,4 +140,4 @@ def build_result(
     )
 
 
-__all__ = ["Recorder", "build_result", "velocity_names"]
+__all__ = ["Recorder", "RunArrays", "build_result", "velocity_names"]

@@ -15,13 +15,26 @@ torque). ``x`` None: no state integrated by the stages (a stateless law, or a he
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
-Stage = Callable[..., tuple[np.ndarray, np.ndarray | None]]
+Stage = Callable[..., tuple[np.ndarray, Any]]
+"""``stage(t, q, v, ref, x) -> (θ̈, ẋ)``, ẋ None when no state is integrated by the stages."""
 
 
-def rk4(stage: Stage, integrate: Callable, tk: float, tn: float, q, v, a1, refs, x=None, x1=None):
+def rk4(
+    stage: Stage,
+    integrate: Callable,
+    tk: float,
+    tn: float,
+    q: np.ndarray,
+    v: np.ndarray,
+    a1: np.ndarray,
+    refs: tuple,
+    x: np.ndarray | None = None,
+    x1: Any = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """One RK4 step from t_k to t_(k+1) = ``tn``: (θ⁺, θ̇⁺, x⁺) (x⁺ None without ``x``);
     ``refs`` = (reference at t_k + h/2, at t_(k+1))."""
     rm, r1 = refs

@@ -7,10 +7,11 @@ form (the class attribute ``batched``, declared by the class itself: see
 :mod:`gvc_pin.controllers.batched`) and builds it from the runs' controllers, which may differ
 in gains, trajectory and start state; each run has its own :class:`~gvc_pin.simulate.Conditions`
 (torque limits, sensor noise and its seed) but all share the control rate. The arithmetic of a
-run is that of :func:`gvc_pin.simulate.simulate` (the same RK4 stages and times, the same hold,
-the same noise stream: ``default_rng(seed)``, one ``standard_normal(2 nv)`` per control update),
-and each run's :class:`~gvc_pin.simulate.SimulationResult` is built by the same function
-(:func:`gvc_pin.simulate.recorded_result`). A run of a batch therefore equals the run simulated
+run is that of :func:`gvc_pin.simulate.simulate`: the same loop and RK4 stepper
+(:mod:`gvc_pin.engine`, here on the :class:`~gvc_pin.engine.backends.Batched` backend), the same
+hold, the same noise stream (``default_rng(seed)``, one ``standard_normal(2 nv)`` per control
+update), and each run's :class:`~gvc_pin.result.SimulationResult` built by the same function
+(:func:`gvc_pin.engine.recorder.build_result`). A run of a batch therefore equals the run simulated
 alone to rounding: abaInParallel works in Pinocchio's WORLD convention where ``pin.aba`` works in
 LOCAL, and the batched factorization is numpy's Cholesky where the single law calls LAPACK's
 ``dpotrf`` through scipy, so they differ by some 1e-13 of each quantity's scale.

@@ -133,6 +133,7 @@ class Batched:
         self.failure: list[SimulationDiverged | None] = [None] * B
         self.failed: dict[int, str] = {}
         self.first: set[int] = set()
+        self.runs: list | None = None  # (model, data, joint torque) of each run's own plant
         self.refs = References([c.trajectory for c in controllers], t)
         self.integrate = _batched_integrate(self.model)
         self.actuator = Actuator([c.torque_limit for c in conditions], self.model.nv, single=False)
@@ -181,17 +182,22 @@ class Batched:
 
     def _per_run_accel(self):
         """A plant per run: each live run's θ̈ = ABA of its own plant, as the single run calls it,
-        written into a stage buffer."""
+        written into a stage buffer (no array built per stage)."""
         aba, is_direct = pin.aba, all(direct(p) for p in self.plants)
-        runs = [(p.model, p.model.createData(), None if is_direct else p.joint_torque) for p in self.plants]
+        self.runs = self.live_runs = [(p.model, p.model.createData(), p.joint_torque) for p in self.plants]
         out, count = _stage_buffers(len(self.controllers), self.model.nv)
 
         def accel(q, v, tau):
-            a = out[next(count)][: len(q)]
-            for j, i in enumerate(self.live_list):
-                model, data, joint_torque = runs[i]
-                a[j] = aba(model, data, q[j], v[j], tau[j] if joint_torque is None else joint_torque(v[j], tau[j]))
-            return a
+            a = out[next(count)]
+            if is_direct:
+                for j, (model, data, _), qj, vj, tj in zip(range(len(q)), self.live_runs, q, v, tau, strict=True):
+                    a[j] = aba(model, data, qj, vj, tj)
+            else:
+                for j, (model, data, joint_torque), qj, vj, tj in zip(
+                    range(len(q)), self.live_runs, q, v, tau, strict=True
+                ):
+                    a[j] = aba(model, data, qj, vj, joint_torque(vj, tj))
+            return a[: len(q)]
 
         return accel
 
@@ -242,6 +248,8 @@ class Batched:
     def _select(self, keep: np.ndarray) -> None:
         self.live = self.live[keep]
         self.live_list, self.empty = self.live.tolist(), not len(self.live)
+        if self.runs is not None:
+            self.live_runs = [self.runs[i] for i in self.live_list]
         for part in (self.law_b, self.refs, self.sensor, self.actuator):
             if part is not None:
                 part.select(self.live)

@@ -76,11 +76,23 @@ def _trajectory(controller: Controller) -> dict:
     return dict(spec()) if callable(spec) else {"kind": type(controller.trajectory).__name__}
 
 
-def _errors(model: pin.Model, Q: np.ndarray, q_des: np.ndarray) -> np.ndarray:
-    """θ̃ = θ_d ⊖ θ of every row."""
+def _derived(model: pin.Model, controller: Controller, t: np.ndarray, Q: np.ndarray, V: np.ndarray) -> dict:
+    """What the rows give: θ_d, θ̇_d, θ̃ = θ_d ⊖ θ, ‖θ̃‖, ‖θ̃̇‖ and the kinetic energy."""
+    q_des, v_des, _ = sample(controller.trajectory, t)
     if model.nq == model.nv:
-        return q_des - Q
-    return np.array([pin.difference(model, a, b) for a, b in zip(Q, q_des, strict=True)]).reshape(len(Q), model.nv)
+        e = q_des - Q
+    else:
+        e = np.array([pin.difference(model, a, b) for a, b in zip(Q, q_des, strict=True)]).reshape(len(Q), model.nv)
+    data = model.createData()
+    ke = np.array([pin.computeKineticEnergy(model, data, a, b) for a, b in zip(Q, V, strict=True)])
+    return {
+        "q_des": q_des,
+        "v_des": v_des,
+        "e": e,
+        "e_norm": np.linalg.norm(e, axis=1),
+        "ev_norm": np.linalg.norm(v_des - V, axis=1),
+        "kinetic_energy": ke.reshape(len(Q)),
+    }
 
 
 def build_result(
@@ -95,35 +107,24 @@ def build_result(
     failure: SimulationDiverged | None,
     diagnostics: bool = True,
 ) -> SimulationResult:
-    """The :class:`SimulationResult` of one run from its recorded ``arrays`` (Q, V, TAU, TAU_CMD
-    or None without a torque limit, X: the filled rows of ``rows``, indices into ``t_grid``),
-    with everything derived from them: θ_d, θ̃, norms, kinetic energy, the controller's recorded
-    quantities (unless ``diagnostics`` is false: a study needs only the metrics) and parameters;
-    ``conditions`` (the control rate resolved) and ``start`` = (q0, v0) describe the run."""
-    Q, V, TAU, TAU_CMD, X = arrays
-    m, ctrl, model = len(Q), controller, plant.model
+    """The :class:`SimulationResult` of one run from its recorded ``arrays`` (the filled rows of
+    ``rows``, indices into ``t_grid``) with everything derived from them, the controller's
+    recorded quantities (unless ``diagnostics`` is false: a study needs only the metrics) and
+    parameters; ``conditions`` (the control rate resolved) and ``start`` = (q0, v0) describe the run."""
+    ctrl, model, m = controller, plant.model, len(arrays.Q)
     t = t_grid[rows[:m]]
-    q_des, v_des, _ = sample(ctrl.trajectory, t)
-    e = _errors(model, Q, q_des)
-    data = model.createData()
-    ke = np.array([pin.computeKineticEnergy(model, data, a, b) for a, b in zip(Q, V, strict=True)])
     params = {**ctrl.params(), "conditions": list(plant.description)}
     if conditions.torque_limit is not None:
         params["torque_limit"] = conditions.torque_limit.tolist()
     return SimulationResult(
         controller=ctrl.name,
         t=t,
-        q=Q,
-        v=V,
-        q_des=q_des,
-        v_des=v_des,
-        tau=TAU,
-        tau_cmd=TAU_CMD,
-        e=e,
-        e_norm=np.linalg.norm(e, axis=1),
-        ev_norm=np.linalg.norm(v_des - V, axis=1),
-        kinetic_energy=ke.reshape(m),
-        recorded=ctrl.record(RunData(t, Q, V, X, model)) if m and diagnostics else {},
+        q=arrays.Q,
+        v=arrays.V,
+        tau=arrays.TAU,
+        tau_cmd=arrays.TAU_CMD,
+        **_derived(model, ctrl, t, arrays.Q, arrays.V),
+        recorded=ctrl.record(RunData(t, arrays.Q, arrays.V, arrays.X, model)) if m and diagnostics else {},
         label=getattr(ctrl, "label", None) or ctrl.name,
         joint_names=tuple(velocity_names(model)),
         params=params,

@@ -27,9 +27,10 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from . import io
 from .controllers import PAPER_CONTROLLERS, controller_class
 from .gvc import ORDERINGS
+from .io import read as read_result
+from .io import write as write_result
 from .result import SimulationResult
 from .robot import Robot, check_input_file
 from .scenario import Scenario
@@ -132,7 +133,7 @@ def write_results(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     task = {"task_space": True} if scenario.task_space_in_files else {}  # the paper's run: its columns
-    written = [io.write(r, out / f"{name}.csv", "csv", **task) for name, r in results.items()]
+    written = [write_result(r, out / f"{name}.csv", "csv", **task) for name, r in results.items()]
     doc = configuration(robot, scenario, tuple(results))
     if command is not None:
         doc["command"] = command
@@ -381,7 +382,7 @@ def load_results(out_dir: str | Path) -> dict[str, SimulationResult]:
         paths = [out / f"{name}.csv" for name in names if (out / f"{name}.csv").is_file()]
     else:
         paths = sorted(out.glob("*.csv"))
-    found = {r.controller: r for r in (io.read(p, "csv") for p in paths)}
+    found = {r.controller: r for r in (read_result(p, "csv") for p in paths)}
     if not found:
         raise ValueError(f"{out}: no result CSV; give a directory written by gvc-sim --out")
     return found

@@ -130,32 +130,28 @@ def _result(meta: dict[str, Any], col: dict[str, np.ndarray], block, model: pin.
         values = block(name) if values is None else values
         if values is not None:
             recorded[name] = Recorded(name, str(info.get("unit", "")), str(info.get("meaning", "")), values)
+    blocks = {name: block(name) for name in ("v", "v_des", "tau", "tau_cmd", "x", "x_des")}
     return SimulationResult(
         controller=str(meta["controller"]),
         t=col["t"],
         q=q,
-        v=block("v"),
         q_des=q_des,
-        v_des=block("v_des"),
-        tau=block("tau"),
-        tau_cmd=block("tau_cmd"),
         e=e,
         e_norm=col["e_norm"],
         ev_norm=col["ev_norm"],
         kinetic_energy=col["kinetic_energy"],
         recorded=recorded,
-        label=str(meta.get("label") or ""),
-        robot=str(meta.get("robot") or ""),
         params=dict(meta.get("params") or {}),
         joint_names=tuple(meta.get("joint_names") or ()),
         dt=float(meta.get("dt") or 0.0),
         sampled=bool(meta.get("sampled", False)),
         record_every=int(meta.get("record_every") or 1),
         status=str(meta.get("status") or "ok"),
+        label=str(meta.get("label") or ""),
+        robot=str(meta.get("robot") or ""),
         message=str(meta.get("message") or ""),
-        x=block("x"),
-        x_des=block("x_des"),
         frame=str(meta.get("frame") or ""),
+        **blocks,
     )
 
 

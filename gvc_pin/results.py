@@ -27,10 +27,12 @@ from pathlib import Path
 from typing import Any
 
 from .controllers import PAPER_CONTROLLERS, controller_class
+from .io import read as read_result
+from .io import write as write_result
+from .result import SimulationResult
 from .robot import Robot, check_input_file
 from .scenario import Scenario
 from .settings import check_recorded, numbers
-from .simulate import SimulationResult, read_csv
 from .trajectories.registry import SOURCE_KEYS
 
 SUMMARY = "summary.json"
@@ -130,7 +132,7 @@ def write_results(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     task = {"task_space": True} if scenario.task_space_in_files else {}  # the paper's run: its columns
-    written = [r.to_csv(out / f"{name}.csv", **task) for name, r in results.items()]
+    written = [write_result(r, out / f"{name}.csv", "csv", **task) for name, r in results.items()]
     doc = configuration(robot, scenario, tuple(results))
     if command is not None:
         doc["command"] = command
@@ -389,7 +391,7 @@ def load_results(out_dir: str | Path) -> dict[str, SimulationResult]:
         paths = [out / f"{name}.csv" for name in names if (out / f"{name}.csv").is_file()]
     else:
         paths = sorted(out.glob("*.csv"))
-    found = {r.controller: r for r in (read_csv(p) for p in paths)}
+    found = {r.controller: r for r in (read_result(p, "csv") for p in paths)}
     if not found:
         raise ValueError(f"{out}: no result CSV; give a directory written by gvc-sim --out")
     return found

@@ -1,7 +1,7 @@
 """Task space: where a frame of the arm is, desired and actual, along a run.
 
-x(t) = FK_frame(θ(t)) and x_d(t) = FK_frame(θ_d(t)) (``pin.framesForwardKinematics``, world
-position of the frame's origin) at the recorded rows; the frame is ``--frame`` (default: the
+x(t) = FK_frame(θ(t)) and x_d(t) = FK_frame(θ_d(t)) (``pin.forwardKinematics`` and that frame's
+placement: the world position of its origin) at the recorded rows; the frame is ``--frame`` (default: the
 frame a Cartesian motion draws with, else the model's last frame, the tool of a serial arm).
 Computed from the recorded θ and θ_d after the integration, so the hot loop is untouched.
 """
@@ -32,15 +32,20 @@ def frame_path(model: pin.Model, q_rows: np.ndarray, frame: int | None = None) -
     frame = model.nframes - 1 if frame is None else frame
     data = model.createData()
     out = np.empty((len(q_rows), 3))
+    kinematics, place = pin.forwardKinematics, pin.updateFramePlacement  # that frame alone: oMi[parent] * placement
     for i, q in enumerate(q_rows):
-        pin.framesForwardKinematics(model, data, q)
-        out[i] = data.oMf[frame].translation
+        kinematics(model, data, q)
+        out[i] = place(model, data, frame).translation
     return out
 
 
-def with_task_space(result: SimulationResult, model: pin.Model, frame: int) -> SimulationResult:
-    """The result with ``x``, ``x_des`` (rows of 3, m) and ``frame`` (its name) of ``frame``."""
-    x, x_des = frame_path(model, result.q, frame), frame_path(model, result.q_des, frame)
+def with_task_space(
+    result: SimulationResult, model: pin.Model, frame: int, x_des: np.ndarray | None = None
+) -> SimulationResult:
+    """The result with ``x``, ``x_des`` (rows of 3, m) and ``frame`` (its name) of ``frame``;
+    ``x_des``: the path of ``result.q_des`` when known already (runs of one motion share it)."""
+    x = frame_path(model, result.q, frame)
+    x_des = frame_path(model, result.q_des, frame) if x_des is None else x_des
     return replace(result, x=x, x_des=x_des, frame=model.frames[frame].name)
 
 

@@ -31,7 +31,7 @@ from ..plant import Plant
 from ..robot import Robot, ValidationWarning, load_robot
 from ..scenario import Scenario, controllers_of, run
 from ..simulate import SimulationDiverged, time_grid
-from ..taskspace import task_frame, with_task_space
+from ..taskspace import frame_path, task_frame, with_task_space
 from .spec import Point, to_argv
 
 STATUSES = ("ok", "diverged", "refused")
@@ -209,6 +209,7 @@ def _simulate(
                 groups.setdefault(batch_key(robot, scenario, controller), []).append((i, name, controller))
             else:
                 out[i, name] = _alone(robot, scenario, name, diagnostics)
+    paths: dict[tuple, np.ndarray] = {}  # the task-space path of each desired motion, once (runs share it)
     for members in groups.values():
         robot, scenario, _ = prepared[members[0][0]]
         try:
@@ -239,7 +240,10 @@ def _simulate(
                 out[i, name] = failure
                 continue
             frame = task_frame(robot.model, prepared[i][1].frame, c.trajectory)
-            out[i, name] = with_task_space(replace(result, robot=robot.name), robot.model, frame)
+            key = (id(robot.model), frame, result.q_des.shape, result.q_des.tobytes())
+            if key not in paths:
+                paths[key] = frame_path(robot.model, result.q_des, frame)
+            out[i, name] = with_task_space(replace(result, robot=robot.name), robot.model, frame, paths[key])
     return out
 
 

@@ -22,15 +22,17 @@ from dataclasses import dataclass, replace
 from importlib import metadata
 from multiprocessing import active_children, get_context
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from ..controllers import ENTRY_POINT_GROUP, PAPER_CONTROLLERS, resolve
 from .runner import Infeasible, batchable, plant_signature, prepare, run_chunk, run_point
 from .spec import Point, Study, StudyError, to_argv
 from .store import WINDOW, done_mask, load, locked, open_dir, write_part, write_table
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 CHUNKS_PER_WORKER = 4
 """Chunks sent per worker at least (for balance); each chunk of one run at least."""

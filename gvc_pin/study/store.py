@@ -11,7 +11,9 @@ DIR/runs/RUN/*.csv      per-run result files (only with --keep-runs)
 ```
 
 Every file is written whole beside its place and renamed into it, so a process killed at any
-moment leaves each file as it was or as it is meant to be, never half written.
+moment leaves each file as it was or as it is meant to be, never half written. pandas and pyarrow
+are imported where a table is read or written: a worker process, which only runs chunks, starts
+without them.
 """
 
 from __future__ import annotations
@@ -25,13 +27,15 @@ import shutil
 import uuid
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from ..metrics import METRICS
 from .spec import Study, StudyError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 STUDY = "study.json"
 PARTS = "parts"
@@ -160,6 +164,8 @@ def open_dir(out: Path, study: Study, restart: bool = False, resolved: dict[str,
 def write_part(out: Path, rows: list[dict[str, Any]]) -> Path:
     """Write the rows of one finished chunk as a new part file (written whole, then renamed). A
     full disk or another write error is a StudyError saying that the parts written stay valid."""
+    import pandas as pd
+
     parts = out / PARTS
     first = min(r["run"] for r in rows)
     path = parts / f"part-{first:09d}-{uuid.uuid4().hex[:8]}.parquet"
@@ -186,6 +192,8 @@ def _runs_of(path: Path) -> np.ndarray:
 
 def read_parts(out: Path) -> pd.DataFrame:
     """Every row written so far (a run written twice counts once); for a small study, or a test."""
+    import pandas as pd
+
     files = part_files(out)
     if not files:
         return pd.DataFrame(columns=["run", *ROW_COLUMNS])
@@ -229,6 +237,8 @@ def tidy(df: pd.DataFrame, study: Study, metric_cols: list[str] | None = None) -
     order (``metric_cols``, default those of ``df``); rows by run id, controllers in run order.
     Each column has one type whatever rows it holds (a study's axis its values' type), so the
     table can be written a window of runs at a time."""
+    import pandas as pd
+
     metric_cols = metric_columns(list(df.columns)) if metric_cols is None else metric_cols
     columns = ["run", *study.axes, "seed", *ROW_COLUMNS, *metric_cols]
     df = df.copy()
@@ -252,6 +262,7 @@ def tidy(df: pd.DataFrame, study: Study, metric_cols: list[str] | None = None) -
 def write_table(out: Path, study: Study) -> dict[str, int]:
     """Write DIR/runs.parquet and DIR/runs.csv from the parts, :data:`WINDOW` runs at a time (the
     table is never whole in memory); the number of rows of each status."""
+    import pandas as pd
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -299,6 +310,8 @@ def write_table(out: Path, study: Study) -> dict[str, int]:
 
 def load(out: str | Path) -> pd.DataFrame:
     """The table of a finished study directory (``DIR/runs.parquet``) as a DataFrame."""
+    import pandas as pd
+
     path = Path(out) / f"{TABLE}.parquet"
     if not path.is_file():
         raise ValueError(f"{out}: no {TABLE}.parquet; give a directory written by gvc-study --out")

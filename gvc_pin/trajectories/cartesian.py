@@ -30,7 +30,6 @@ from typing import Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
-from scipy.interpolate import BPoly
 
 from ..robot import joint_of_velocity
 from .base import (
@@ -114,6 +113,8 @@ def line(a: np.ndarray, b: np.ndarray, duration: float):
 
 def through(times: np.ndarray, points: np.ndarray, rpy: np.ndarray | None):
     """The rest spline through the points (and the rpy angles) at their times."""
+    from scipy.interpolate import BPoly  # here, not at the top: it takes a second to import
+
     knots = np.hstack([points, rpy]) if rpy is not None else points
     V, A = rest_spline_derivatives(times, knots)
     spline = BPoly.from_derivatives(times, np.stack([knots, V, A], axis=1))

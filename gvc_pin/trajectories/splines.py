@@ -25,7 +25,6 @@ from typing import Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
-from scipy.interpolate import BPoly, PPoly, make_interp_spline
 
 from ..robot import check_input_file, joint_of_velocity
 from .base import Motion, Samples, check_keys, check_limits, configurations, file_sha256, matrix, times_of
@@ -39,6 +38,8 @@ overshoot between its points)."""
 def rest_spline_derivatives(t: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(θ̇_i, θ̈_i) at the times ``t`` of the quintic spline through the rows of X with zero
     velocity and acceleration at both ends (make_interp_spline, k = 5)."""
+    from scipy.interpolate import make_interp_spline  # here, not at the top: it takes a second to import
+
     zero = np.zeros(X.shape[1])
     ends = [(1, zero), (2, zero)]
     spline = make_interp_spline(t, X, k=5, bc_type=(ends, ends))
@@ -58,6 +59,8 @@ class PiecewiseQuintic(Motion):
     model: pin.Model | None = field(repr=False)
 
     def __post_init__(self) -> None:
+        from scipy.interpolate import BPoly, PPoly
+
         knots = np.stack([self.points, self.velocities, self.accelerations], axis=1)  # (n, 3 orders, nv)
         # Bernstein form from the knots, evaluated in the power basis (13x faster, θ_i kept to the bit)
         position = PPoly.from_bernstein_basis(BPoly.from_derivatives(self.times, knots, extrapolate=False))
@@ -156,6 +159,8 @@ class Recorded(PiecewiseQuintic):
         if V is None:
             V, A = rest_spline_derivatives(t, X)
         elif A is None:
+            from scipy.interpolate import make_interp_spline
+
             A = make_interp_spline(t, V, k=min(3, len(t) - 1)).derivative(1)(t)
         motion = cls(t, X, V, A, model, path.resolve(), digest)
         motion.check_limits(model)

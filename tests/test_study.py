@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -462,6 +463,26 @@ def test_runs_batch_only_with_other_runs_of_their_plant():
     runs = [p.run for p in out]
     pos = sorted(runs.index(i) for i in range(5))
     assert pos == list(range(pos[0], pos[0] + 5))  # one group, side by side for the chunks
+
+
+@pytest.mark.parametrize(
+    "axes",
+    [
+        "controller = ['classical', 'gvc']\nkd = [2, 4, 6, 8, 10, 12]",
+        "kd = [2, 4, 6, 8, 10, 12]\ncontroller = ['classical', 'gvc']",
+    ],
+)
+def test_a_shared_batch_goes_to_the_workers_in_equal_shares_of_each_controller(tmp_path, axes):
+    """A GVC run costs about twice a classical one: the chunks of a group that shares a batch take
+    the same number of runs of each controller, whichever axis varies the controller, so that the
+    workers finish together; every run is in one chunk."""
+    from gvc_pin.study.execute import chunks
+
+    study = read(_study(tmp_path, f'[base]\nrobot = "{YASUKAWA}"\nduration = 0.1\n[grid]\n{axes}\n'))
+    out = list(chunks(study, np.zeros(len(study.points), dtype=bool), 50, workers=2, fixed=False))
+    assert sorted(p.run for c in out for p in c) == list(range(12))
+    assert all(p.batch for c in out for p in c)
+    assert [sorted(Counter(p.options["controller"] for p in c).values()) for c in out] == [[3, 3], [3, 3]]
 
 
 @pytest.mark.parametrize("content", ["{bad", "[1]", '{"study": 3}'])

@@ -195,20 +195,35 @@ def windows(study: Study, done: np.ndarray) -> Iterator[list[Point]]:
 def chunks(study: Study, done: np.ndarray, size: int, workers: int = 1, fixed: bool = True) -> Iterator[list[Point]]:
     """The chunks of runs to do (never across windows): ``size`` runs each when ``fixed`` (the
     user's ``--chunk``); else each group of runs that share a batch goes out whole, in as few
-    chunks as keep every worker busy and none over :data:`MAX_BATCH_CHUNK` runs, and the runs
-    simulated alone in chunks of ``size``."""
+    chunks of about equal cost as keep every worker busy and none over :data:`MAX_BATCH_CHUNK`
+    runs (:func:`_balanced`), and the runs simulated alone in chunks of ``size``."""
     for todo in windows(study, done):
         if fixed:
             for i in range(0, len(todo), size):
                 yield todo[i : i + size]
             continue
         for group in _groups(todo):
-            step = size
-            if group[0].batch:
-                parts = max(min(workers, len(group)), math.ceil(len(group) / MAX_BATCH_CHUNK))
-                step = math.ceil(len(group) / parts)
-            for i in range(0, len(group), step):
-                yield group[i : i + step]
+            if not group[0].batch:
+                for i in range(0, len(group), size):
+                    yield group[i : i + size]
+                continue
+            parts = max(min(workers, len(group)), math.ceil(len(group) / MAX_BATCH_CHUNK))
+            yield from (part for part in _balanced(group, parts) if part)
+
+
+def _balanced(group: list[Point], parts: int) -> list[list[Point]]:
+    """A group of runs that share a batch cut into ``parts`` chunks of about equal cost: a run's
+    cost is set by its controllers (a GVC run costs about twice a classical one, a law with no
+    batched form far more), so each chunk takes an equal share of the runs of each controller
+    value, and the workers finish together however the study orders its controllers."""
+    by_controllers: dict[str, list[Point]] = {}
+    for p in group:
+        by_controllers.setdefault(repr(p.options.get("controller")), []).append(p)
+    out: list[list[Point]] = [[] for _ in range(parts)]
+    for runs in by_controllers.values():
+        for j in range(parts):
+            out[j] += runs[j * len(runs) // parts : (j + 1) * len(runs) // parts]
+    return out
 
 
 def _groups(todo: list[Point]) -> Iterator[list[Point]]:

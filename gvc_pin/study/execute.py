@@ -27,7 +27,18 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..controllers import ENTRY_POINT_GROUP, PAPER_CONTROLLERS, resolve
-from .runner import Infeasible, batchable, plant_signature, prepare, run_chunk, run_point
+from ..robot import Robot
+from .runner import (
+    Infeasible,
+    batchable,
+    loaded_robots,
+    plant_signature,
+    prepare,
+    remember_robots,
+    robot_of,
+    run_chunk,
+    run_point,
+)
 from .spec import Point, Study, StudyError, to_argv
 from .store import WINDOW, done_mask, load, locked, open_dir, write_part, write_table
 
@@ -66,11 +77,30 @@ class Plan:
 def absolute(points: Iterable[Point]) -> list[Point]:
     """The points with every option naming an existing file made absolute (workers may run
     elsewhere on a shared file system); the table keeps the names as given."""
+    return [replace(p, options={k: _absolute(v) for k, v in p.options.items()}) for p in points]
 
-    def fix(value: Any) -> Any:
-        return str(Path(value).resolve()) if isinstance(value, str) and value and Path(value).is_file() else value
 
-    return [replace(p, options={k: fix(v) for k, v in p.options.items()}) for p in points]
+def _absolute(value: Any) -> Any:
+    return str(Path(value).resolve()) if isinstance(value, str) and value and Path(value).is_file() else value
+
+
+def _robots_for_workers(study: Study) -> dict[tuple[str, tuple[str, ...]], Robot]:
+    """The study's robots that this process loaded (checking it), loaded by the names the chunks
+    give them (:func:`absolute`): each local worker starts with them (a URDF's validation imports
+    yourdfpy and trimesh, seconds of every worker's start)."""
+    pts = study.points
+    given = [pts.base.get("robot"), *pts.grid.get("robot", []), *pts.zipped.get("robot", [])]
+    given += pts.drawn.get("robot", {}).get("choice", [])
+    names = {str(v) for v in given if v is not None}
+    out = {}
+    for path, lock in loaded_robots():
+        if path not in names and _absolute(path) not in names:
+            continue
+        try:
+            out[_absolute(path), lock] = robot_of(_absolute(path), lock)
+        except ValueError:  # gone since: the worker says why
+            continue
+    return out
 
 
 def _where(point: Point, what: str) -> str:
@@ -246,6 +276,12 @@ def _quiet_worker() -> None:  # Ctrl-C goes to the parent, which stops the pool
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def _start_worker(robots: dict[tuple[str, tuple[str, ...]], Robot]) -> None:
+    """A local worker's start: quiet (:func:`_quiet_worker`), with the robots its parent loaded."""
+    _quiet_worker()
+    remember_robots(robots)
+
+
 class Progress:
     """Runs done, failed, rate and time left: a tqdm bar on a terminal, a line a minute in the
     log (stderr) otherwise, nothing when ``quiet``."""
@@ -310,7 +346,8 @@ class Notes:
     ``gvc-study: warning:`` lines through ``warn``."""
 
     def __init__(self, study: Study, warn: Callable[[str], None] | None):
-        self.study, self.warn, self.seen = study, warn, set()
+        self.study, self.warn = study, warn
+        self.seen: set[str] = set()
 
     def __call__(self, notes: list[tuple[int, str]], runs: list[int]) -> None:
         for run, text in notes:
@@ -386,7 +423,7 @@ def execute(
                 for c in chunks(study, done, size, n_workers, fixed):
                     finished(run_chunk(c, keep))
             else:
-                lost = _on_processes(workers, chunks(study, done, size, n_workers, fixed), keep, finished, log)
+                lost = _on_processes(workers, chunks(study, done, size, n_workers, fixed), keep, finished, log, study)
         except KeyboardInterrupt:
             interrupted = True
         finally:
@@ -397,13 +434,15 @@ def execute(
         return Outcome(computed, reused, out=out, counts=counts)
 
 
-def _on_processes(workers, todo: Iterator[list[Point]], keep, finished, log) -> int:
-    """Chunks on a pool of local processes, at most :data:`IN_FLIGHT` per worker at a time; a pool
-    broken by a killed worker is replaced (up to :data:`RESTARTS` times) and sent the chunks it lost."""
+def _on_processes(workers, todo: Iterator[list[Point]], keep, finished, log, study: Study) -> int:
+    """Chunks on a pool of local processes, at most :data:`IN_FLIGHT` per worker at a time, each
+    worker started once with the study's robots (:func:`_robots_for_workers`); a pool broken by a
+    killed worker is replaced (up to :data:`RESTARTS` times) and sent the chunks it lost."""
     ctx = get_context("spawn")  # a clean interpreter: no fork of the parent's threads
+    robots = _robots_for_workers(study)
     retry: list[list[Point]] = []
     for attempt in range(RESTARTS + 1):
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_quiet_worker)
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_start_worker, initargs=(robots,))
         pending: dict[Any, list[Point]] = {}
         broken: list[list[Point]] = []
 

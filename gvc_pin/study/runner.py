@@ -62,13 +62,30 @@ def parse(argv: list[str]) -> argparse.Namespace:
     return _parser().parse_args(argv)
 
 
-@cache
+_ROBOTS: dict[tuple[str, tuple[str, ...]], Robot] = {}
+"""The robots loaded in this process, by path and locked joints."""
+
+
 def robot_of(path: str, lock: tuple[str, ...] = ()) -> Robot:
     """The loaded robot (cached per process, keyed by path and locked joints); its validation
     warnings stay in ``robot.warnings`` (the study prints them once)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ValidationWarning)
-        return load_robot(path, lock=lock)
+    key = (path, tuple(lock))
+    if key not in _ROBOTS:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ValidationWarning)
+            _ROBOTS[key] = load_robot(path, lock=lock)
+    return _ROBOTS[key]
+
+
+def loaded_robots() -> dict[tuple[str, tuple[str, ...]], Robot]:
+    """The robots :func:`robot_of` loaded in this process, by (path, locked joints)."""
+    return dict(_ROBOTS)
+
+
+def remember_robots(robots: dict[tuple[str, tuple[str, ...]], Robot]) -> None:
+    """Take robots loaded elsewhere, by (path, locked joints): a worker process starts with those
+    its parent loaded and checked, and loads (and validates) no robot again."""
+    _ROBOTS.update(robots)
 
 
 def _chosen(value: Any) -> tuple[str, ...]:
@@ -343,10 +360,12 @@ __all__ = [
     "batch_key",
     "batchable",
     "configured",
+    "loaded_robots",
     "parse",
     "plant_key",
     "plant_signature",
     "prepare",
+    "remember_robots",
     "robot_of",
     "run_chunk",
     "run_point",

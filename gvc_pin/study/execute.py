@@ -22,15 +22,28 @@ from dataclasses import dataclass, replace
 from importlib import metadata
 from multiprocessing import active_children, get_context
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from ..controllers import ENTRY_POINT_GROUP, PAPER_CONTROLLERS, resolve
-from .runner import Infeasible, batchable, plant_signature, prepare, run_chunk, run_point
+from ..robot import Robot
+from .runner import (
+    Infeasible,
+    batchable,
+    loaded_robots,
+    plant_signature,
+    prepare,
+    remember_robots,
+    robot_of,
+    run_chunk,
+    run_point,
+)
 from .spec import Point, Study, StudyError, to_argv
 from .store import WINDOW, done_mask, load, locked, open_dir, write_part, write_table
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 CHUNKS_PER_WORKER = 4
 """Chunks sent per worker at least (for balance); each chunk of one run at least."""
@@ -64,11 +77,30 @@ class Plan:
 def absolute(points: Iterable[Point]) -> list[Point]:
     """The points with every option naming an existing file made absolute (workers may run
     elsewhere on a shared file system); the table keeps the names as given."""
+    return [replace(p, options={k: _absolute(v) for k, v in p.options.items()}) for p in points]
 
-    def fix(value: Any) -> Any:
-        return str(Path(value).resolve()) if isinstance(value, str) and value and Path(value).is_file() else value
 
-    return [replace(p, options={k: fix(v) for k, v in p.options.items()}) for p in points]
+def _absolute(value: Any) -> Any:
+    return str(Path(value).resolve()) if isinstance(value, str) and value and Path(value).is_file() else value
+
+
+def _robots_for_workers(study: Study) -> dict[tuple[str, tuple[str, ...]], Robot]:
+    """The study's robots that this process loaded (checking it), loaded by the names the chunks
+    give them (:func:`absolute`): each local worker starts with them (a URDF's validation imports
+    yourdfpy and trimesh, seconds of every worker's start)."""
+    pts = study.points
+    given = [pts.base.get("robot"), *pts.grid.get("robot", []), *pts.zipped.get("robot", [])]
+    given += pts.drawn.get("robot", {}).get("choice", [])
+    names = {str(v) for v in given if v is not None}
+    out = {}
+    for path, lock in loaded_robots():
+        if path not in names and _absolute(path) not in names:
+            continue
+        try:
+            out[_absolute(path), lock] = robot_of(_absolute(path), lock)
+        except ValueError:  # gone since: the worker says why
+            continue
+    return out
 
 
 def _where(point: Point, what: str) -> str:
@@ -193,20 +225,35 @@ def windows(study: Study, done: np.ndarray) -> Iterator[list[Point]]:
 def chunks(study: Study, done: np.ndarray, size: int, workers: int = 1, fixed: bool = True) -> Iterator[list[Point]]:
     """The chunks of runs to do (never across windows): ``size`` runs each when ``fixed`` (the
     user's ``--chunk``); else each group of runs that share a batch goes out whole, in as few
-    chunks as keep every worker busy and none over :data:`MAX_BATCH_CHUNK` runs, and the runs
-    simulated alone in chunks of ``size``."""
+    chunks of about equal cost as keep every worker busy and none over :data:`MAX_BATCH_CHUNK`
+    runs (:func:`_balanced`), and the runs simulated alone in chunks of ``size``."""
     for todo in windows(study, done):
         if fixed:
             for i in range(0, len(todo), size):
                 yield todo[i : i + size]
             continue
         for group in _groups(todo):
-            step = size
-            if group[0].batch:
-                parts = max(min(workers, len(group)), math.ceil(len(group) / MAX_BATCH_CHUNK))
-                step = math.ceil(len(group) / parts)
-            for i in range(0, len(group), step):
-                yield group[i : i + step]
+            if not group[0].batch:
+                for i in range(0, len(group), size):
+                    yield group[i : i + size]
+                continue
+            parts = max(min(workers, len(group)), math.ceil(len(group) / MAX_BATCH_CHUNK))
+            yield from (part for part in _balanced(group, parts) if part)
+
+
+def _balanced(group: list[Point], parts: int) -> list[list[Point]]:
+    """A group of runs that share a batch cut into ``parts`` chunks of about equal cost: a run's
+    cost is set by its controllers (a GVC run costs about twice a classical one, a law with no
+    batched form far more), so each chunk takes an equal share of the runs of each controller
+    value, and the workers finish together however the study orders its controllers."""
+    by_controllers: dict[str, list[Point]] = {}
+    for p in group:
+        by_controllers.setdefault(repr(p.options.get("controller")), []).append(p)
+    out: list[list[Point]] = [[] for _ in range(parts)]
+    for runs in by_controllers.values():
+        for j in range(parts):
+            out[j] += runs[j * len(runs) // parts : (j + 1) * len(runs) // parts]
+    return out
 
 
 def _groups(todo: list[Point]) -> Iterator[list[Point]]:
@@ -227,6 +274,12 @@ def chunk_size(n: int, workers: int) -> int:
 
 def _quiet_worker() -> None:  # Ctrl-C goes to the parent, which stops the pool
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _start_worker(robots: dict[tuple[str, tuple[str, ...]], Robot]) -> None:
+    """A local worker's start: quiet (:func:`_quiet_worker`), with the robots its parent loaded."""
+    _quiet_worker()
+    remember_robots(robots)
 
 
 class Progress:
@@ -293,7 +346,8 @@ class Notes:
     ``gvc-study: warning:`` lines through ``warn``."""
 
     def __init__(self, study: Study, warn: Callable[[str], None] | None):
-        self.study, self.warn, self.seen = study, warn, set()
+        self.study, self.warn = study, warn
+        self.seen: set[str] = set()
 
     def __call__(self, notes: list[tuple[int, str]], runs: list[int]) -> None:
         for run, text in notes:
@@ -369,7 +423,7 @@ def execute(
                 for c in chunks(study, done, size, n_workers, fixed):
                     finished(run_chunk(c, keep))
             else:
-                lost = _on_processes(workers, chunks(study, done, size, n_workers, fixed), keep, finished, log)
+                lost = _on_processes(workers, chunks(study, done, size, n_workers, fixed), keep, finished, log, study)
         except KeyboardInterrupt:
             interrupted = True
         finally:
@@ -380,13 +434,15 @@ def execute(
         return Outcome(computed, reused, out=out, counts=counts)
 
 
-def _on_processes(workers, todo: Iterator[list[Point]], keep, finished, log) -> int:
-    """Chunks on a pool of local processes, at most :data:`IN_FLIGHT` per worker at a time; a pool
-    broken by a killed worker is replaced (up to :data:`RESTARTS` times) and sent the chunks it lost."""
+def _on_processes(workers, todo: Iterator[list[Point]], keep, finished, log, study: Study) -> int:
+    """Chunks on a pool of local processes, at most :data:`IN_FLIGHT` per worker at a time, each
+    worker started once with the study's robots (:func:`_robots_for_workers`); a pool broken by a
+    killed worker is replaced (up to :data:`RESTARTS` times) and sent the chunks it lost."""
     ctx = get_context("spawn")  # a clean interpreter: no fork of the parent's threads
+    robots = _robots_for_workers(study)
     retry: list[list[Point]] = []
     for attempt in range(RESTARTS + 1):
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_quiet_worker)
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_start_worker, initargs=(robots,))
         pending: dict[Any, list[Point]] = {}
         broken: list[list[Point]] = []
 

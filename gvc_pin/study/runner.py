@@ -33,7 +33,7 @@ from ..robot import Robot, ValidationWarning, load_robot
 from ..scenario import Scenario, controllers_of, run
 from ..settings import add_arguments, batch_fields, batch_keys, defaults
 from ..simulate import SimulationDiverged, time_grid
-from ..taskspace import task_frame, with_task_space
+from ..taskspace import frame_path, task_frame, with_task_space
 from .spec import Point, run_settings, setting_value
 
 STATUSES = ("ok", "diverged", "refused")
@@ -74,13 +74,30 @@ def settings_of(options: Mapping[str, Any]) -> dict[str, Any]:
     return values
 
 
-@cache
+_ROBOTS: dict[tuple[str, tuple[str, ...]], Robot] = {}
+"""The robots loaded in this process, by path and locked joints."""
+
+
 def robot_of(path: str, lock: tuple[str, ...] = ()) -> Robot:
     """The loaded robot (cached per process, keyed by path and locked joints); its validation
     warnings stay in ``robot.warnings`` (the study prints them once)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ValidationWarning)
-        return load_robot(path, lock=lock)
+    key = (path, tuple(lock))
+    if key not in _ROBOTS:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ValidationWarning)
+            _ROBOTS[key] = load_robot(path, lock=lock)
+    return _ROBOTS[key]
+
+
+def loaded_robots() -> dict[tuple[str, tuple[str, ...]], Robot]:
+    """The robots :func:`robot_of` loaded in this process, by (path, locked joints)."""
+    return dict(_ROBOTS)
+
+
+def remember_robots(robots: dict[tuple[str, tuple[str, ...]], Robot]) -> None:
+    """Take robots loaded elsewhere, by (path, locked joints): a worker process starts with those
+    its parent loaded and checked, and loads (and validates) no robot again."""
+    _ROBOTS.update(robots)
 
 
 def _chosen(value: Any) -> tuple[str, ...]:
@@ -215,13 +232,17 @@ def _simulate(
                 groups.setdefault(batch_key(robot, scenario, controller), []).append((i, name, controller))
             else:
                 out[i, name] = _alone(robot, scenario, name, diagnostics)
+    paths: dict[tuple, np.ndarray] = {}  # the task-space path of each desired motion, once (runs share it)
     for members in groups.values():
-        out.update(_batched(members, [prepared[i] for i, _, _ in members], diagnostics))
+        out.update(_batched(members, [prepared[i] for i, _, _ in members], diagnostics, paths))
     return out
 
 
-def _batched(members: list[Member], prepared: list[Any], diagnostics: bool) -> dict[tuple[int, str], Any]:
-    """The runs of one batch group (``prepared``: each member's point), simulated in lock step."""
+def _batched(
+    members: list[Member], prepared: list[Any], diagnostics: bool, paths: dict[tuple, np.ndarray]
+) -> dict[tuple[int, str], Any]:
+    """The runs of one batch group (``prepared``: each member's point), simulated in lock step;
+    ``paths`` holds the task-space path of each desired motion, computed once for the runs that share it."""
     robot, scenario, _ = prepared[0]
     scenarios: list[Scenario] = [p[1] for p in prepared]
     try:
@@ -251,7 +272,10 @@ def _batched(members: list[Member], prepared: list[Any], diagnostics: bool) -> d
             out[i, name] = failure
             continue
         frame = task_frame(robot.model, s.frame, c.trajectory)
-        out[i, name] = with_task_space(replace(result, robot=robot.name), robot.model, frame)
+        key = (id(robot.model), frame, result.q_des.shape, result.q_des.tobytes())
+        if key not in paths:
+            paths[key] = frame_path(robot.model, result.q_des, frame)
+        out[i, name] = with_task_space(replace(result, robot=robot.name), robot.model, frame, paths[key])
     return out
 
 
@@ -357,10 +381,12 @@ __all__ = [
     "batch_key",
     "batchable",
     "configured",
+    "loaded_robots",
     "parse",
     "plant_key",
     "plant_signature",
     "prepare",
+    "remember_robots",
     "robot_of",
     "run_chunk",
     "run_point",

@@ -21,13 +21,16 @@ import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
-from scipy.interpolate import BPoly, PPoly, make_interp_spline
 
 from ..robot import check_input_file, joint_of_velocity
+
+if TYPE_CHECKING:
+    from scipy.interpolate import PPoly
+
 from .base import Motion, Samples, check_keys, check_limits, configurations, file_sha256, matrix, times_of
 from .registry import register_trajectory
 
@@ -39,6 +42,8 @@ overshoot between its points)."""
 def rest_spline_derivatives(t: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(θ̇_i, θ̈_i) at the times ``t`` of the quintic spline through the rows of X with zero
     velocity and acceleration at both ends (make_interp_spline, k = 5)."""
+    from scipy.interpolate import make_interp_spline  # here, not at the top: it takes a second to import
+
     zero = np.zeros(X.shape[1])
     ends = [(1, zero), (2, zero)]
     spline = make_interp_spline(t, X, k=5, bc_type=(ends, ends))
@@ -61,6 +66,8 @@ class PiecewiseQuintic(Motion):
     acceleration: PPoly = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
+        from scipy.interpolate import BPoly, PPoly
+
         knots = np.stack([self.points, self.velocities, self.accelerations], axis=1)  # (n, 3 orders, nv)
         # Bernstein form from the knots, evaluated in the power basis (13x faster, θ_i kept to the bit)
         position = PPoly.from_bernstein_basis(BPoly.from_derivatives(self.times, knots, extrapolate=False))
@@ -159,6 +166,8 @@ class Recorded(PiecewiseQuintic):
         if V is None:
             V, A = rest_spline_derivatives(t, X)
         elif A is None:
+            from scipy.interpolate import make_interp_spline
+
             A = make_interp_spline(t, V, k=min(3, len(t) - 1)).derivative(1)(t)
         motion = cls(t, X, V, A, model, path.resolve(), digest)
         motion.check_limits(model)

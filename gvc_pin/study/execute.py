@@ -39,7 +39,7 @@ from .runner import (
     run_chunk,
     run_point,
 )
-from .spec import Point, Study, StudyError, to_argv
+from .spec import Point, Study, StudyError
 from .store import WINDOW, done_mask, load, locked, open_dir, write_part, write_table
 
 if TYPE_CHECKING:
@@ -120,7 +120,7 @@ def check(study: Study, warn: Callable[[str], None] | None = None) -> None:
     for point, what in study.points.probes():
         notes: list[str] = []
         try:
-            robot, _, _ = prepare(to_argv(point.options), note=notes.append)
+            robot, _, _ = prepare(point.options, note=notes.append)
         except Infeasible:
             continue
         except ValueError as exc:
@@ -155,7 +155,7 @@ def survey(study: Study, limit: int = SURVEY) -> Survey:
     for i in ids:
         p = study.points[i]
         try:
-            robot, scenario, controllers = prepare(to_argv(p.options))
+            robot, scenario, controllers = prepare(p.options)
         except ValueError as exc:  # a point that cannot run (bad values were refused by check)
             refused += 1
             first = first or f"run {p.run}: {exc}"

@@ -485,11 +485,6 @@ def test_a_part_written_twice_gives_each_row_once(small_local, tmp_path):
     assert len(csv_rows) == len(df)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="a study that varies the controller gets two 'controller' columns (the axis and the row's) "
-    "and stops with pyarrow's ValueError while writing its table (issue 17, found writing these oracles)",
-)
 def test_a_study_may_vary_the_controller(tmp_path):
     """``[grid] controller = [...]`` is a study axis (``execute.resolution`` reads it): its table
     has one row per run, that run's controller, as gvc-sim runs it alone."""

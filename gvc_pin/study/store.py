@@ -240,7 +240,8 @@ def tidy(df: pd.DataFrame, study: Study, metric_cols: list[str] | None = None) -
     import pandas as pd
 
     metric_cols = metric_columns(list(df.columns)) if metric_cols is None else metric_cols
-    columns = ["run", *study.axes, "seed", *ROW_COLUMNS, *metric_cols]
+    axes = [a for a in study.axes if a not in ROW_COLUMNS]  # a varied controller is the row's own column
+    columns = ["run", *axes, "seed", *ROW_COLUMNS, *metric_cols]
     df = df.copy()
     for c in columns:
         if c not in df.columns:
@@ -254,7 +255,7 @@ def tidy(df: pd.DataFrame, study: Study, metric_cols: list[str] | None = None) -
     for c in ["diverged_t", *metric_cols]:
         df[c] = df[c].astype("float64")
     kinds = {"text": str, "bool": "bool", "int": "int64", "float": "float64"}
-    for axis in study.axes:
+    for axis in axes:
         df[axis] = df[axis].astype(kinds[study.points.column_type(axis)])
     return df
 

@@ -192,7 +192,8 @@ def _earlier_files(out: Path) -> set[str]:
     listed = doc.get("files")
     if isinstance(listed, list) and all(isinstance(x, str) and "/" not in x and x for x in listed):
         return {*listed, SUMMARY}
-    controllers = doc.get("controllers") if isinstance(doc.get("controllers"), list) else []
+    listed_controllers = doc.get("controllers")
+    controllers = listed_controllers if isinstance(listed_controllers, list) else []
     names = {f"{c}.csv" for c in controllers if isinstance(c, str) and "/" not in c}
     return {n for n in (*names, *FIGURE_NAMES, "animation.html", SUMMARY) if (out / n).is_file()}
 

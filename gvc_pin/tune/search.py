@@ -159,7 +159,7 @@ def _run(tune, nv, out, workers, dask, progress, log) -> Outcome:
 
         return constraints
 
-    directions = ["minimize"] * len(tune.objectives)
+    directions = [optuna.study.StudyDirection.MINIMIZE] * len(tune.objectives)
     studies = {
         name: optuna.create_study(storage=store, study_name=name, directions=directions, load_if_exists=True)
         for name in tune.controllers

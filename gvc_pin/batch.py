@@ -136,7 +136,7 @@ def _integrate(plants, controllers, law, setup: Setup, results: bool, diagnostic
     backend = Batched(plants, controllers, law, setup.q, setup.v, setup.conditions, rec, setup.t)
     start = time.perf_counter()
     with threadpool_limits(limits=1, user_api="blas"):
-        loop.run(backend, setup.t, setup.every)
+        loop.run(backend, setup.t, setup.every, method=setup.method)
         wall = time.perf_counter() - start
         runs = range(B) if results else range(0)
         built = tuple(_result(plants, controllers, setup, rec, backend, i, wall / B, diagnostics) for i in runs)

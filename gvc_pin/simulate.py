@@ -92,7 +92,7 @@ def _integrate(
     with threadpool_limits(limits=1, user_api="blas"):
         failure = None
         try:
-            loop.run(backend, setup.t, setup.every, progress)
+            loop.run(backend, setup.t, setup.every, progress, setup.method)
         except SimulationDiverged as exc:
             failure = exc
         except (ValueError, TypeError, RuntimeError, IndexError):  # a law of one's own returning the wrong shape?

@@ -165,3 +165,39 @@ def test_recorded_gvc_coriolis_satisfies_the_first_order_equations(paper_runs, y
         pi = Y.T @ (gvc.tau[j] - pin.computeGeneralizedGravity(model, data, gvc.q[j]))
         lhs = gvc.N[j] * u_dot[i] + gvc.C_u[j] @ gvc.u[j]
         np.testing.assert_allclose(lhs, pi, atol=2e-3 * np.abs(pi).max())
+
+
+def _euler(stage, integrate, tk, tn, q, v, a1, refs, x=None, x1=None):
+    """Explicit Euler, written here: θ⁺ = θ ⊕ h θ̇, θ̇⁺ = θ̇ + h θ̈(t_k)."""
+    h = tn - tk
+    return integrate(q, h * v), v + h * a1, None if x is None else x + h * x1
+
+
+def test_a_registered_integrator_is_the_one_the_loop_steps_with(yasukawa, monkeypatch):
+    """A stepper registered in STEPPERS and named by the conditions is the integrator: each
+    recorded row is one Euler step of θ̈ = ABA(θ, θ̇, τ) from the row before (computed here); the
+    same run with RK4 is not. Runs of a batch must share one integrator."""
+    from gvc_pin.batch import simulate_batch
+    from gvc_pin.engine import stepper
+    from gvc_pin.simulate import Conditions
+
+    monkeypatch.setitem(stepper.STEPPERS, "euler", _euler)
+    model = yasukawa.model
+    data = model.createData()
+    sc = paper_scenario()
+    q0 = np.array([np.pi / 3, np.pi, -np.pi / 2]) + 0.2
+    law = Classical(model, sc.make_trajectory(), PAPER_KD, sc.lam)
+    args = (model, law, q0, None, 0.05, 0.005)
+    euler = simulate(*args, conditions=Conditions(integrator="euler"))
+    rk4 = simulate(*args)
+    h = 0.005
+    for k in range(len(euler.t) - 1):
+        a = pin.aba(model, data, euler.q[k], euler.v[k], euler.tau[k])
+        np.testing.assert_allclose(euler.q[k + 1], euler.q[k] + h * euler.v[k], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(euler.v[k + 1], euler.v[k] + h * a, rtol=0, atol=1e-9)
+    assert np.abs(rk4.v[1:] - euler.v[1:]).max() > 1e-6
+    with pytest.raises(ValueError, match="unknown integrator 'midpoint'; choose from rk4, euler"):
+        simulate(*args, conditions=Conditions(integrator="midpoint"))
+    with pytest.raises(ValueError, match="share one integrator"):
+        simulate_batch(model, [law, law], np.array([q0, q0]), duration=0.05,
+                       conditions=[Conditions(), Conditions(integrator="euler")])  # fmt: skip

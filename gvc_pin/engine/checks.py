@@ -11,14 +11,16 @@ import pinocchio as pin
 
 from ..controllers import Controller
 from ..plant import Plant
-from .conditions import Conditions, control_every, torque_limit
+from .conditions import Conditions, control_every, integrator, torque_limit
 from .grid import record_rows, time_grid
+from .stepper import Stepper
 
 
 @dataclass(frozen=True)
 class Setup:
     """What the checks found: the time grid, the recorded rows, the shared control rate, the
-    start states ([B, nq], [B, nv]) and each run's conditions with its rate and limit resolved."""
+    start states ([B, nq], [B, nv]), each run's conditions with its rate and limit resolved and
+    the integrator they share."""
 
     t: np.ndarray
     rows: np.ndarray
@@ -26,6 +28,7 @@ class Setup:
     q: np.ndarray
     v: np.ndarray
     conditions: tuple[Conditions, ...]
+    method: Stepper
 
 
 def plants_of(plant, B: int) -> tuple[Plant, ...]:
@@ -72,6 +75,7 @@ def check_runs(
     if not (isinstance(record_every, int | np.integer) and record_every >= 1):
         raise ValueError(f"record_every must be a whole number >= 1, got {record_every!r}")
     every = control_every(conditions, sampled)
+    method = integrator(conditions)
     t = time_grid(duration, dt, max_steps)
     q, v = start_states(q0, v0, len(controllers), model.nq, model.nv, single)
     for c in controllers:
@@ -80,7 +84,7 @@ def check_runs(
     resolved = tuple(
         dataclasses.replace(c, torque_limit=torque_limit(c, model.nv), control_every=every) for c in conditions
     )
-    return Setup(t, record_rows(len(t), record_every), every, q, v, resolved)
+    return Setup(t, record_rows(len(t), record_every), every, q, v, resolved, method)
 
 
 __all__ = ["Setup", "check_runs", "plants_of", "start_states"]

@@ -1,7 +1,8 @@
 """What the controller meets beyond its model, one block per condition:
 
 * the schedule: the control rate (``control_every`` RK4 steps per update with a zero-order
-  hold; 0 = at every RK4 stage, the paper's continuous controller);
+  hold; 0 = at every RK4 stage, the paper's continuous controller) and the fixed-step
+  integrator (``integrator``, a name of :data:`~gvc_pin.engine.stepper.STEPPERS`; RK4);
 * the sensor: Gaussian noise on the θ and θ̇ the controller reads (seeded);
 * the actuator: torque limits |τ_k| ≤ limit_k (the applied torque is the commanded one clipped).
 
@@ -15,19 +16,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .stepper import Stepper, stepper
+
 
 @dataclass(frozen=True)
 class Conditions:
     """What the controller meets beyond its model: torque limits (|τ_k| ≤ limit_k, the applied
     torque is the commanded one clipped), sensor noise (Gaussian, standard deviations on the θ
     and θ̇ it reads, seeded) and a control rate (``control_every`` RK4 steps per update, zero-order
-    hold; 0 = at every RK4 stage)."""
+    hold; 0 = at every RK4 stage), integrated by the fixed-step ``integrator``."""
 
     torque_limit: np.ndarray | None = None
     noise_q: float = 0.0
     noise_v: float = 0.0
     seed: int = 0
     control_every: int = 0
+    integrator: str = "rk4"
 
     @property
     def noisy(self) -> bool:
@@ -55,6 +59,14 @@ def control_every(conditions: Sequence[Conditions], sampled: bool) -> int:
             "give control_every (--control-rate) or sampled"
         )
     return every
+
+
+def integrator(conditions: Sequence[Conditions]) -> Stepper:
+    """The integrator the runs share, or ``ValueError`` when they differ or it is unknown."""
+    names = {c.integrator for c in conditions}
+    if len(names) != 1:
+        raise ValueError("the runs of a batch share one integrator; batch runs of one integrator")
+    return stepper(names.pop())
 
 
 # --- the actuator ----------------------------------------------------------------------------

@@ -9,16 +9,18 @@ the last step the law is evaluated once more at t_N for the last row.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import numpy as np
 
-from .stepper import rk4
+from .stepper import Stepper, rk4
 
 
-def run(b, t: np.ndarray, every: int, progress: Callable[[float], None] | None = None) -> None:
-    """Integrate the backend's runs over the grid ``t`` (``every``: 0 = continuous control)."""
-    step = _held_step if every else _continuous_step
+def run(b, t: np.ndarray, every: int, progress: Callable[[float], None] | None = None, method: Stepper = rk4) -> None:
+    """Integrate the backend's runs over the grid ``t`` with ``method`` (a stepper of
+    :data:`~gvc_pin.engine.stepper.STEPPERS`; ``every``: 0 = continuous control)."""
+    step = functools.partial(_held_step if every else _continuous_step, method=method)
     held = None
     tk = float(t[0])
     try:
@@ -36,7 +38,7 @@ def run(b, t: np.ndarray, every: int, progress: Callable[[float], None] | None =
         raise b.diverged(tk, exc) from None
 
 
-def _continuous_step(b, k: int, tk: float, tn: float, refs, every: int, held):
+def _continuous_step(b, k: int, tk: float, tn: float, refs, every: int, held, method: Stepper = rk4):
     """The law at every RK4 stage; a controller state is integrated by the same stages."""
     r0, rm, r1 = refs
     q, v, x = b.q, b.v, b.x
@@ -44,11 +46,11 @@ def _continuous_step(b, k: int, tk: float, tn: float, refs, every: int, held):
     tau = b.act(cmd)
     b.record(k, cmd, tau)
     a1 = b.accel(q, v, tau)
-    q_new, v_new, x_new = rk4(b.stage, b.integrate, tk, tn, q, v, a1, (rm, r1), x if b.stateful else None, x1)
+    q_new, v_new, x_new = method(b.stage, b.integrate, tk, tn, q, v, a1, (rm, r1), x if b.stateful else None, x1)
     return b.advance(k, tk, tn, q_new, v_new, x_new, None)
 
 
-def _held_step(b, k: int, tk: float, tn: float, refs, every: int, held):
+def _held_step(b, k: int, tk: float, tn: float, refs, every: int, held, method: Stepper = rk4):
     """Zero-order hold: the law at the step start every ``every`` steps, on the sensor's reading;
     its torque and its state rate ẋ held (x⁺ = x + h ẋ)."""
     r0, rm, r1 = refs
@@ -59,7 +61,7 @@ def _held_step(b, k: int, tk: float, tn: float, refs, every: int, held):
         held = (cmd, b.act(cmd), xd)
     cmd, tau, xd = held
     b.record(k, cmd, tau)
-    q_new, v_new, _ = rk4(b.hold(tau), b.integrate, tk, tn, q, v, b.accel(q, v, tau), (rm, r1))
+    q_new, v_new, _ = method(b.hold(tau), b.integrate, tk, tn, q, v, b.accel(q, v, tau), (rm, r1))
     return b.advance(k, tk, tn, q_new, v_new, x + (tn - tk) * xd if b.stateful else None, held)
 
 

@@ -10,6 +10,9 @@ advance on the configuration manifold by ``integrate(θ, δ)`` (``pin.integrate`
 
 The first stage's θ̈₁, ẋ₁ are given: the loop evaluates the law there itself (it records that
 torque). ``x`` None: no state integrated by the stages (a stateless law, or a held rate).
+
+:data:`STEPPERS` names the integrators a run may choose (``Conditions.integrator``): another
+fixed-step method is one function of :func:`rk4`'s signature, registered there.
 """
 
 from __future__ import annotations
@@ -51,4 +54,19 @@ def rk4(
     return q_new, v_new, None if x is None else x + (h / 6.0) * (x1 + 2.0 * (x2 + x3) + x4)
 
 
-__all__ = ["Stage", "rk4"]
+Stepper = Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray | None]]
+"""``step(stage, integrate, t_k, t_(k+1), θ, θ̇, θ̈₁, refs, x, ẋ₁) -> (θ⁺, θ̇⁺, x⁺)``, as :func:`rk4`."""
+
+STEPPERS: dict[str, Stepper] = {"rk4": rk4}
+"""The fixed-step integrators by name; the references each gets are those at t_k + h/2 and t_(k+1)."""
+
+
+def stepper(name: str) -> Stepper:
+    """The integrator called ``name``, or ``ValueError`` naming those there are."""
+    try:
+        return STEPPERS[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown integrator {name!r}; choose from {', '.join(STEPPERS)}") from None
+
+
+__all__ = ["STEPPERS", "Stage", "Stepper", "rk4", "stepper"]

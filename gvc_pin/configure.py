@@ -13,6 +13,7 @@ from .args import UsageError
 from .controllers import PAPER_CONTROLLERS, controller_class
 from .robot import Robot, check_configuration
 from .scenario import Scenario, default_scenario, from_coordinates, stable_step, step_limit
+from .settings import SETTINGS
 
 Note = Callable[[str], None]
 
@@ -57,19 +58,16 @@ def plant_path(text: str) -> str:
     return str(path.resolve()) if path.exists() else text
 
 
-AS_GIVEN: tuple[str, ...] = (
-    "t_f",
-    "trajectory",
-    "frame",
-    "dt",
-    "duration",
-    "ordering",
-    "sampled",
-    "model_error",
-    "seed",
+CONVERTED = frozenset(
+    {"start", "goal", "kd", "lam", "offset", "gamma", "switching", "boundary", "payload", "payload_frame"}
+    | {"plant", "torque_limit", "armature", "record_every"}
 )
-AS_GIVEN += ("model_error_seed", "noise_seed", "friction", "noise", "control_rate", "max_steps")
-"""Settings whose value is the Scenario field's as it is."""
+"""Scenario fields whose setting's value is converted below (per joint, coordinates, a path) or
+set by a later step (the recording, from ``record_every`` or ``record_dt``)."""
+
+AS_GIVEN: tuple[str, ...] = tuple(s.name for s in SETTINGS if s.field == s.name and s.name not in CONVERTED)
+"""Settings whose value is the Scenario field's as it is: every other setting of the schema that
+sets a field (a new one needs no line here)."""
 
 
 def _fields(v: Mapping[str, Any], robot: Robot, note: Note) -> dict[str, Any]:

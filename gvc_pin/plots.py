@@ -45,7 +45,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib import colormaps
+from matplotlib import colormaps, rc_context
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import to_hex
@@ -777,23 +777,32 @@ def place(fig: Figure) -> bool:
         return False
     x0 = pad + np.concatenate([[0.0], np.cumsum(left + w + right + gap)[:-1]]) + left
     y1 = height - head - np.concatenate([[0.0], np.cumsum(top + h + bottom + gap)[:-1]]) - top
-    fig.set_layout_engine("none")
+    _drop_layout_engine(fig)
     for ax, (r, c) in zip(fig.axes, at, strict=True):
         ax.set_position((x0[c] / width, (y1[r] - h) / height, w / width, h / height))
     return True
 
 
+def _drop_layout_engine(fig: Figure) -> None:
+    """No layout engine at all, not even the placeholder that ``"none"`` leaves: ``savefig``
+    lays out a figure with an engine in one rendering-free draw before the one it writes,
+    which costs as much CPU as the layout itself."""
+    with rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+        fig.set_layout_engine(None)
+
+
 def write_figure(fig: Figure, path: Path, fmt: str = "png", dpi: float | None = None) -> Path:
     """Write ``fig`` to ``path``, drawn once: a grid of panels laid out by :func:`place` (one
-    measurement of the texts), any other figure by its layout engine, once (a figure saved with
-    its engine on is laid out in two measurements, then drawn). PNGs are compressed lightly
-    (zlib level 1): a fifth of the encoding time for files about a third larger."""
+    measurement of the texts), any other figure by its layout engine, once; then the engine is
+    removed (:func:`_drop_layout_engine`), so ``savefig`` draws the figure once, not twice.
+    PNGs are compressed lightly (zlib level 1): a fifth of the encoding time for files about a
+    third larger."""
     if dpi is not None and dpi != fig.dpi:
         fig.set_dpi(dpi)
     engine = fig.get_layout_engine()
     if engine is not None and not (isinstance(engine, ConstrainedLayoutEngine) and place(fig)):
         engine.execute(fig)
-        fig.set_layout_engine("none")
+        _drop_layout_engine(fig)
     options: dict[str, Any] = {"pil_kwargs": {"compress_level": 1}} if fmt == "png" else {}
     fig.savefig(path, format=fmt, **options)
     return path

@@ -6,6 +6,7 @@ the classical Slotine-Li controller (eq. 8) and the same written in inertial qua
 """
 
 from . import results
+from .conditions import Conditions
 from .controllers import (
     GVC,
     NQV,
@@ -16,17 +17,14 @@ from .controllers import (
     make_controller,
     register_controller,
 )
-from .engine.conditions import Conditions
-from .io.csv import read as read_csv
 from .plant import Plant
-from .result import SimulationDiverged, SimulationResult
+from .result import SimulationDiverged, SimulationResult, read_csv
 from .results import load_results
 from .robot import Robot, RobotError, load_robot
 from .scenario import Scenario, paper_scenario, run
 from .simulate import simulate
 from .trajectories import Motion, Quintic, make_trajectory, register_trajectory, trajectory_kinds
-
-__version__ = "0.2.0"
+from .version import __version__ as __version__
 
 
 def __getattr__(name: str):

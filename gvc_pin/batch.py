@@ -32,11 +32,11 @@ import numpy as np
 import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
+from .conditions import NOMINAL, Conditions
 from .controllers import Controller
 from .engine import loop
 from .engine.backends import Batched
 from .engine.checks import Setup, check_runs, plants_of
-from .engine.conditions import NOMINAL, Conditions
 from .engine.grid import MAX_STEPS
 from .engine.recorder import Recorder, build_result
 from .plant import Plant

@@ -21,6 +21,8 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
+from .figureset import figure_names
+
 
 class Pending:
     """Work handed to forked worker processes (:func:`start_in_workers`); :meth:`result` waits
@@ -176,20 +178,6 @@ def _serve(conn: Connection, parent_end: Connection) -> None:
             conn.send(RuntimeError(f"{type(reply).__name__}: {reply}"))
     except KeyboardInterrupt:  # Ctrl-C reaches the whole process group: the command reports it
         return
-
-
-def figure_names(results: Mapping[str, Any]) -> list[str]:
-    """The names of the figures :func:`gvc_pin.plots.figures` makes of these results, in order:
-    Figures 2-4 when both of the paper's controllers ran, the comparison always, the task-space
-    figure when the results carry their frame's positions."""
-    from .controllers import PAPER_CONTROLLERS
-
-    paired = all(name in results for name in PAPER_CONTROLLERS)
-    task = any(getattr(r, "x", None) is not None for r in results.values())
-    return [*(PAPER_FIGURES if paired else ()), "comparison", *(("taskspace",) if task else ())]
-
-
-PAPER_FIGURES = ("figure2", "figure3", "figure4")
 
 
 def start_figures(

@@ -56,7 +56,7 @@ from matplotlib.ticker import FuncFormatter, MaxNLocator, NullLocator
 from scipy.integrate import cumulative_trapezoid
 
 from .controllers import PAPER_CONTROLLERS, style
-from .figure_workers import Pending, PendingFigures, figure_names, start_figures, start_in_workers, usable_cores
+from .figureset import figure_names
 from .simulate import SimulationResult
 
 FORMATS = ("png", "pdf", "svg")
@@ -823,8 +823,6 @@ def rehearse() -> None:
 __all__ = [
     "FORMATS",
     "MAX_POINTS",
-    "Pending",
-    "PendingFigures",
     "comparison",
     "decimate",
     "decimate_path",
@@ -840,10 +838,7 @@ __all__ = [
     "save_figures",
     "save_taskspace",
     "set_time_range",
-    "start_figures",
-    "start_in_workers",
     "taskspace",
     "torque_limit",
-    "usable_cores",
     "write_figure",
 ]

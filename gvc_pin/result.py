@@ -17,11 +17,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import pinocchio as pin
 
+from . import io
 from .controllers import Recorded
 
 if TYPE_CHECKING:
-    from .engine.conditions import Conditions
+    from .conditions import Conditions
 
 
 class SimulationDiverged(RuntimeError):
@@ -136,22 +138,114 @@ class SimulationResult:
         return int(np.argmin(np.abs(self.t - t)))
 
     def columns(self, task_space: bool = True) -> dict[str, np.ndarray]:
-        """The table of the result, name -> 1-D array (:func:`gvc_pin.io.csv.columns`)."""
-        from .io.csv import columns
-
-        return columns(self, task_space)
+        """The table of the result, name -> 1-D array: the states, references and torques per
+        joint, the task-space positions ``x_k``, ``x_des_k`` (when attached and ``task_space``),
+        the norms and energy, then each recorded per-step scalar or vector (matrices are left out)."""
+        cols: dict[str, np.ndarray] = {"t": self.t}
+        blocks = ["q", "v", "q_des", "v_des", "tau"] + (["tau_cmd"] if self.limited else [])
+        if task_space and self.x is not None:
+            blocks += ["x", "x_des"]
+        if self.q.shape[1] != self.e.shape[1]:  # θ̃ = θ_d ⊖ θ is not θ_d − θ on non-Euclidean joints: write it
+            blocks.append("e")
+        for name in blocks:
+            arr = getattr(self, name)
+            cols.update({f"{name}_{k + 1}": arr[:, k] for k in range(arr.shape[1])})
+        cols.update(e_norm=self.e_norm, ev_norm=self.ev_norm, kinetic_energy=self.kinetic_energy)
+        for name, rec in self.recorded.items():
+            if rec.values.ndim == 1:
+                cols[name] = rec.values
+            elif rec.values.ndim == 2:
+                cols.update({f"{name}_{k + 1}": rec.values[:, k] for k in range(rec.values.shape[1])})
+        return cols
 
     def metadata(self, task_space: bool = True) -> dict[str, Any]:
-        """What the CSV's first line records besides the columns (:func:`gvc_pin.io.csv.metadata`)."""
-        from .io.csv import metadata
+        """What a file records besides the columns (``frame`` with task space)."""
+        recorded = {n: {"unit": x.unit, "meaning": x.meaning} for n, x in self.recorded.items() if x.values.ndim <= 2}
+        frame = {"frame": self.frame} if task_space and self.x is not None else {}
+        return {
+            "controller": self.controller,
+            "label": self.label,
+            "robot": self.robot,
+            "joint_names": list(self.joint_names),
+            "dt": self.dt,
+            "sampled": self.sampled,
+            "record_every": self.record_every,
+            "status": self.status,
+            "message": self.message,
+            "params": dict(self.params),
+            "recorded": recorded,
+            **frame,
+        }
 
-        return metadata(self, task_space)
+    def write(self, path: str | Path, format: str | None = None, task_space: bool = False) -> Path:
+        """Write the result in ``format`` (default: by the extension; :mod:`gvc_pin.io`): its
+        :meth:`metadata` and :meth:`columns` (with ``task_space``, also the frame's positions
+        ``x_k``, ``x_des_k`` and its name)."""
+        return io.write(path, self.metadata(task_space), self.columns(task_space), format)
 
     def to_csv(self, path: str | Path, task_space: bool = False) -> Path:
-        """Write the result as CSV (:func:`gvc_pin.io.csv.write`)."""
-        from .io import write
+        """Write the result as CSV (:mod:`gvc_pin.io.csv`)."""
+        return self.write(path, "csv", task_space)
 
-        return write(self, path, "csv", task_space=task_space)
+    @classmethod
+    def read(cls, path: str | Path, model: pin.Model | None = None, format: str | None = None) -> SimulationResult:
+        """Read a file written by :meth:`write` back into a result (controller, label, recorded
+        quantities and their units from the file itself).
+
+        θ̃ is read from the file when it holds it (non-Euclidean joints: ``e_k``), else rebuilt as
+        θ_d − θ, or with ``pin.difference`` when ``model`` is given. Raises ``ValueError`` naming
+        the file when it is not such a file.
+        """
+        meta, col = io.read(path, format)
+        try:
+            return cls._from_table(meta, col, model)
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise ValueError(f"{path}: lacks a column or field of a gvc-pin result ({exc})") from None
+
+    @classmethod
+    def _from_table(cls, meta: dict[str, Any], col: dict[str, np.ndarray], model: pin.Model | None):
+        """The result of a table's metadata and columns."""
+
+        def block(prefix: str) -> Any:  # the columns prefix_1, prefix_2, ... as one array (None: none)
+            names = [h for h in col if h.startswith(prefix + "_") and h[len(prefix) + 1 :].isdigit()]
+            return np.column_stack([col[h] for h in names]) if names else None
+
+        q, q_des, e = block("q"), block("q_des"), block("e")
+        if e is None:  # Euclidean joints: θ̃ = θ_d − θ exactly
+            e = (
+                q_des - q
+                if model is None
+                else np.array([pin.difference(model, a, b) for a, b in zip(q, q_des, strict=True)])
+            )
+        recorded = {}
+        for name, info in (meta.get("recorded") or {}).items():
+            values = col.get(name)
+            values = block(name) if values is None else values
+            if values is not None:
+                recorded[name] = Recorded(name, str(info.get("unit", "")), str(info.get("meaning", "")), values)
+        blocks = {name: block(name) for name in ("v", "v_des", "tau", "tau_cmd", "x", "x_des")}
+        return cls(
+            controller=str(meta["controller"]),
+            t=col["t"],
+            q=q,
+            q_des=q_des,
+            e=e,
+            e_norm=col["e_norm"],
+            ev_norm=col["ev_norm"],
+            kinetic_energy=col["kinetic_energy"],
+            recorded=recorded,
+            params=dict(meta.get("params") or {}),
+            joint_names=tuple(meta.get("joint_names") or ()),
+            dt=float(meta.get("dt") or 0.0),
+            sampled=bool(meta.get("sampled", False)),
+            record_every=int(meta.get("record_every") or 1),
+            status=str(meta.get("status") or "ok"),
+            label=str(meta.get("label") or ""),
+            robot=str(meta.get("robot") or ""),
+            message=str(meta.get("message") or ""),
+            frame=str(meta.get("frame") or ""),
+            **blocks,
+        )
 
     def to_pandas(self):
         """The CSV columns as a pandas DataFrame indexed by t."""
@@ -160,4 +254,9 @@ class SimulationResult:
         return pd.DataFrame(self.columns()).set_index("t")
 
 
-__all__ = ["ARRAYS", "SimulationDiverged", "SimulationResult"]
+def read_csv(path: str | Path, model: pin.Model | None = None) -> SimulationResult:
+    """Read a result CSV written by gvc-sim (:meth:`SimulationResult.read`)."""
+    return SimulationResult.read(path, model, "csv")
+
+
+__all__ = ["ARRAYS", "SimulationDiverged", "SimulationResult", "read_csv"]

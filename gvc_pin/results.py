@@ -27,8 +27,6 @@ from pathlib import Path
 from typing import Any
 
 from .controllers import PAPER_CONTROLLERS, controller_class
-from .io import read as read_result
-from .io import write as write_result
 from .result import SimulationResult
 from .robot import Robot, check_input_file
 from .scenario import Scenario
@@ -132,7 +130,7 @@ def write_results(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     task = {"task_space": True} if scenario.task_space_in_files else {}  # the paper's run: its columns
-    written = [write_result(r, out / f"{name}.csv", "csv", **task) for name, r in results.items()]
+    written = [r.write(out / f"{name}.csv", "csv", **task) for name, r in results.items()]
     doc = configuration(robot, scenario, tuple(results))
     if command is not None:
         doc["command"] = command
@@ -392,7 +390,7 @@ def load_results(out_dir: str | Path) -> dict[str, SimulationResult]:
         paths = [out / f"{name}.csv" for name in names if (out / f"{name}.csv").is_file()]
     else:
         paths = sorted(out.glob("*.csv"))
-    found = {r.controller: r for r in (read_result(p, "csv") for p in paths)}
+    found = {r.controller: r for r in (SimulationResult.read(p, format="csv") for p in paths)}
     if not found:
         raise ValueError(f"{out}: no result CSV; give a directory written by gvc-sim --out")
     return found

@@ -27,6 +27,7 @@ from . import args as types
 from .gvc import ORDERINGS
 from .simulate import MAX_STEPS
 from .trajectories import inline_table, trajectory_table
+from .version import __version__
 
 Role = Literal["run", "output", "command"]
 
@@ -721,8 +722,6 @@ def _argparse(s: Setting) -> dict[str, Any]:
     """The keyword arguments of ``add_argument`` for a setting."""
     kw: dict[str, Any] = {"help": s.help}
     if s.action == "version":
-        from . import __version__
-
         return {**kw, "action": "version", "version": f"%(prog)s {__version__}"}
     if s.action == "boolean":
         return {**kw, "action": argparse.BooleanOptionalAction, "default": None}

@@ -25,17 +25,16 @@ import numpy as np
 import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
+from .conditions import NOMINAL, Conditions
 from .controllers import Controller
 from .engine import loop
 from .engine.backends import Single
 from .engine.checks import Setup, check_runs, plants_of
-from .engine.conditions import NOMINAL, Conditions
 from .engine.grid import CHUNK, MAX_STEPS, record_rows, time_grid
 from .engine.recorder import Recorder, build_result
 from .io.csv import CSV_MAGIC
-from .io.csv import read as read_csv
 from .plant import Plant
-from .result import SimulationDiverged, SimulationResult
+from .result import SimulationDiverged, SimulationResult, read_csv
 
 
 def simulate(

@@ -63,7 +63,7 @@ def test_a_figure_that_cannot_be_drawn_leaves_the_earlier_run_untouched(earlier_
 def test_a_full_disk_leaves_the_earlier_run_untouched(earlier_run, monkeypatch, capsys):
     before = snapshot(earlier_run)
 
-    def full(result, path, **options):
+    def full(path, meta, cols):
         Path(path).write_text("t,q_1\n0.0,")
         raise OSError(errno.ENOSPC, "No space left on device")
 

@@ -313,28 +313,33 @@ def test_a_result_describes_its_run(tmp_path):
 
 
 def test_a_new_format_is_one_registration(paper, tmp_path, monkeypatch):
-    """The I/O interface alone: a format of the test's own (NPZ of the arrays) registered by name
-    and extension is written and read by ``gvc_pin.io.write``/``read``, and round-trips the bits;
-    CSV goes through the same registry."""
-    from dataclasses import replace
-
+    """The I/O interface alone: a format of the test's own (NPZ of the columns, the metadata as
+    JSON) registered by name and extension writes and reads a result's table, and the result
+    round-trips the bits through it; CSV goes through the same registry."""
     import gvc_pin.io as gio
+    from gvc_pin.result import SimulationResult
 
-    def write(result, path):
-        np.savez(path, **{f: getattr(result, f) for f in ARRAYS[:10]}, controller=result.controller)
+    def write(path, meta, cols):
+        np.savez(path, **{f"col:{k}": v for k, v in cols.items()}, meta=json.dumps(meta))
         return path
 
     def read(path):
         z = np.load(path)
-        return replace(paper["gvc"], controller=str(z["controller"]), **{f: z[f] for f in ARRAYS[:10]}, recorded={})
+        cols = {k[4:]: z[k] for k in z.files if k.startswith("col:")}
+        return json.loads(str(z["meta"])), cols
 
     monkeypatch.setitem(gio.FORMATS, "npz", gio.Format("npz", (".npz",), write, read))
-    back = gio.read(gio.write(paper["gvc"], tmp_path / "gvc.npz"))
+    back = SimulationResult.read(paper["gvc"].write(tmp_path / "gvc.npz"))
     for field in ARRAYS[:10]:
         assert_same_bits(getattr(paper["gvc"], field), getattr(back, field))
-    csv_back = gio.read(gio.write(paper["classical"], tmp_path / "classical.csv"))
+    assert back.recorded.keys() == {n for n, r in paper["gvc"].recorded.items() if r.values.ndim <= 2}
+    csv_back = SimulationResult.read(paper["classical"].write(tmp_path / "classical.csv"))
     assert_same_bits(csv_back.q, paper["classical"].q)
+    meta, cols = gio.read(tmp_path / "classical.csv")
+    assert meta == paper["classical"].metadata(task_space=False) and list(cols) == list(
+        paper["classical"].columns(False)
+    )
     with pytest.raises(ValueError, match=r"no result format for \.h5; give one of .*\.csv"):
-        gio.write(paper["gvc"], tmp_path / "gvc.h5")
+        paper["gvc"].write(tmp_path / "gvc.h5")
     with pytest.raises(ValueError, match="unknown result format 'hdf5'"):
         gio.read(tmp_path / "gvc.csv", "hdf5")

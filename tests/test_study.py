@@ -8,7 +8,6 @@ import subprocess
 import sys
 import time
 from collections import Counter
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -296,53 +295,11 @@ def _wait_for(predicate, timeout, what):
     raise TimeoutError(f"{what} did not start within {timeout} s")
 
 
-def test_dask_cluster_gives_the_same_table(local_table, tmp_path):
-    """A real scheduler and two workers, each its own process, on 127.0.0.1."""
-    dask = Path(sys.executable).parent / "dask"
-    if not dask.is_file():
-        pytest.skip("the dask command is not installed beside this Python")
+def test_dask_cluster_gives_the_same_table(local_table, tmp_path, dask_scheduler):
+    """A real scheduler and two workers, each its own process, on 127.0.0.1 (conftest's cluster)."""
     path, _, df = local_table
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
-    info = tmp_path / "scheduler.json"
-    common = ["--no-dashboard"]
-    worker_options = ["--nthreads", "1", "--no-nanny", "--preload", "gvc_pin.study.runner"]
-    procs = []
-    try:
-        procs.append(
-            subprocess.Popen(
-                [dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--scheduler-file", info, *common],
-                env=env,
-                stdout=subprocess.DEVNULL,
-                stderr=subprocess.DEVNULL,
-            )
-        )
-        _wait_for(lambda: _readable_json(info), 60, "the Dask scheduler")
-        for _ in range(2):
-            procs.append(
-                subprocess.Popen(
-                    [dask, "worker", "--scheduler-file", info, "--host", "127.0.0.1", *worker_options, *common],
-                    env=env,
-                    cwd=tmp_path,
-                    stdout=subprocess.DEVNULL,
-                    stderr=subprocess.DEVNULL,
-                )
-            )
-        address = json.loads(info.read_text())["address"]
-        from distributed import Client
-
-        with Client(address, timeout="30s") as client:
-            client.wait_for_workers(2, timeout=60)
-        outcome = execute(read(path), tmp_path / "dask", dask=address, chunk=2, quiet=True)
-        pd.testing.assert_frame_equal(outcome.table, df)
-    finally:
-        for p in reversed(procs):  # workers first, then the scheduler
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(timeout=5)
+    outcome = execute(read(path), tmp_path / "dask", dask=dask_scheduler, chunk=2, quiet=True)
+    pd.testing.assert_frame_equal(outcome.table, df)
 
 
 # --- figures and examples -------------------------------------------------------------------

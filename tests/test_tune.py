@@ -5,9 +5,6 @@ Every tuning here is a few short trials of the paper's arm (0.3-0.6 s of simulat
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -210,41 +207,12 @@ def _started(what, ready, timeout=60.0):
     raise TimeoutError(f"{what} did not start within {timeout} s")
 
 
-def test_dask_gives_the_trials_of_one_local_worker(single, tmp_path):
-    """A real scheduler and two workers on 127.0.0.1: a chunk is a whole group of runs, so the
-    trials do not depend on where or on how many workers they ran."""
-    dask = Path(sys.executable).parent / "dask"
-    if not dask.is_file():
-        pytest.skip("the dask command is not installed beside this Python")
+def test_dask_gives_the_trials_of_one_local_worker(single, tmp_path, dask_scheduler):
+    """A real scheduler and two workers on 127.0.0.1 (conftest's cluster): a chunk is a whole
+    group of runs, so the trials do not depend on where or on how many workers they ran."""
     path, _, reference = single
-    root = str(Path(__file__).resolve().parents[1])
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([root, os.environ.get("PYTHONPATH", "")])}
-    info = tmp_path / "scheduler.json"
-    quiet = {"env": env, "stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
-    scheduler = [dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--scheduler-file", info, "--no-dashboard"]
-    procs = [subprocess.Popen(scheduler, **quiet)]
-    try:
-        _started("the Dask scheduler", lambda: info.is_file() and info.stat().st_size > 0)
-        time.sleep(0.5)  # the file is written whole
-        for _ in range(2):
-            worker = [dask, "worker", "--scheduler-file", info, "--host", "127.0.0.1", "--nthreads", "1", "--no-nanny"]
-            procs.append(subprocess.Popen([*worker, "--no-dashboard"], cwd=tmp_path, **quiet))
-        address = json.loads(info.read_text())["address"]
-        from distributed import Client
-
-        with Client(address, timeout="30s") as client:
-            client.wait_for_workers(2, timeout=60)
-        assert tune_cli.main([str(path), "--out", str(tmp_path / "out"), "--dask", address, "--no-plots", "-q"]) == 0
-        pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "out" / "trials.csv"), reference)
-    finally:
-        for p in reversed(procs):  # workers first, then the scheduler
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(timeout=5)
+    assert tune_cli.main([str(path), "--out", str(tmp_path / "out"), "--dask", dask_scheduler, "--no-plots", "-q"]) == 0
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "out" / "trials.csv"), reference)
 
 
 def test_a_changed_file_is_refused_unless_restart(single, tmp_path, capsys):

@@ -4,7 +4,7 @@ batch on ``abaInParallel`` and the batched laws), the conditions the controller 
 (:mod:`.conditions`: schedule, sensor, actuator), the time grid and references (:mod:`.grid`),
 the checks of a run's options (:mod:`.checks`) and the recorded rows (:mod:`.recorder`)."""
 
-from .conditions import NOMINAL, Conditions
+from ..conditions import NOMINAL, Conditions
 from .grid import CHUNK, MAX_STEPS, record_rows, time_grid
 
 __all__ = ["CHUNK", "MAX_STEPS", "NOMINAL", "Conditions", "record_rows", "time_grid"]

@@ -21,11 +21,11 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
+from ..conditions import Actuator, Conditions, Sensor
 from ..controllers import Controller
 from ..plant import Plant
 from ..result import SimulationDiverged
 from ..robot import joint_of_velocity
-from .conditions import Actuator, Conditions, Sensor
 from .grid import References
 from .recorder import Recorder
 

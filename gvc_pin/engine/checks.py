@@ -9,11 +9,11 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..conditions import Conditions, control_every, torque_limit
 from ..controllers import Controller
 from ..plant import Plant
-from .conditions import Conditions, control_every, integrator, torque_limit
 from .grid import record_rows, time_grid
-from .stepper import Stepper
+from .stepper import Stepper, stepper
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,14 @@ def start_states(q0, v0, B: int, nq: int, nv: int, single: bool) -> tuple[np.nda
             raise ValueError(f"q0 needs {nq} values and v0 {nv}; got {q.size} and {v.size}")
         raise ValueError(f"q0 needs [{B}, {nq}] values and v0 [{B}, {nv}]; got {list(q.shape)} and {list(v.shape)}")
     return q, v
+
+
+def integrator(conditions: Sequence[Conditions]) -> Stepper:
+    """The integrator the runs share, or ``ValueError`` when they differ or it is unknown."""
+    names = {c.integrator for c in conditions}
+    if len(names) != 1:
+        raise ValueError("the runs of a batch share one integrator; batch runs of one integrator")
+    return stepper(names.pop())
 
 
 def check_runs(

@@ -7,11 +7,11 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from ..conditions import Conditions
 from ..controllers import Controller, RunData
 from ..plant import Plant
 from ..result import SimulationDiverged, SimulationResult
 from ..trajectories import sample
-from .conditions import Conditions
 
 
 class RunArrays(NamedTuple):

@@ -1,10 +1,13 @@
-"""Writing and reading results: one interface, one module per format.
+"""Writing and reading results' tables: one interface, one module per format.
 
-A format is a :class:`Format` (its name, its file extensions, ``write(result, path, **options)
--> Path`` and ``read(path, **options) -> SimulationResult``) registered by name with
-:func:`register`; :func:`write` and :func:`read` pick it by name or by the file's extension.
-CSV (:mod:`gvc_pin.io.csv`) is built in; a new format (NPZ, HDF5) is one module that calls
-:func:`register`.
+A result is written as a table: its metadata (a JSON-able dict: controller, robot, joints, step,
+parameters, the recorded quantities' units, ...) and its columns (name -> 1-D array), as
+:meth:`gvc_pin.result.SimulationResult.metadata` and ``.columns`` give them and
+:meth:`~gvc_pin.result.SimulationResult.read` builds a result back from them. A format is a
+:class:`Format` (its name, its file extensions, ``write(path, metadata, columns) -> Path`` and
+``read(path) -> (metadata, columns)``) registered by name with :func:`register`; :func:`write`
+and :func:`read` pick it by name or by the file's extension. CSV (:mod:`gvc_pin.io.csv`) is built
+in; a new format (NPZ, HDF5) is one module that calls :func:`register`.
 """
 
 from __future__ import annotations
@@ -14,17 +17,20 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..result import SimulationResult
+import numpy as np
+
+Table = tuple[dict[str, Any], dict[str, np.ndarray]]
+"""(metadata, columns) of a result."""
 
 
 @dataclass(frozen=True)
 class Format:
-    """A file format of results: its writer and reader."""
+    """A file format of results' tables: its writer and reader."""
 
     name: str
     extensions: tuple[str, ...]
-    write: Callable[..., Path]
-    read: Callable[..., SimulationResult]
+    write: Callable[[Path, dict[str, Any], dict[str, np.ndarray]], Path]
+    read: Callable[[Path], Table]
 
 
 FORMATS: dict[str, Format] = {}
@@ -54,17 +60,19 @@ def _known() -> str:
     return ", ".join(ext for f in FORMATS.values() for ext in f.extensions)
 
 
-def write(result: SimulationResult, path: str | Path, format: str | None = None, **options: Any) -> Path:
-    """Write ``result`` to ``path`` in ``format`` (default: by the extension); returns the path."""
-    return format_of(path, format).write(result, Path(path), **options)
+def write(
+    path: str | Path, metadata: dict[str, Any], columns: dict[str, np.ndarray], format: str | None = None
+) -> Path:
+    """Write a result's table to ``path`` in ``format`` (default: by the extension); returns the path."""
+    return format_of(path, format).write(Path(path), metadata, columns)
 
 
-def read(path: str | Path, format: str | None = None, **options: Any) -> SimulationResult:
-    """Read a result from ``path`` in ``format`` (default: by the extension)."""
-    return format_of(path, format).read(Path(path), **options)
+def read(path: str | Path, format: str | None = None) -> Table:
+    """A result's table (metadata, columns) read from ``path`` in ``format`` (default: by the extension)."""
+    return format_of(path, format).read(Path(path))
 
 
 from . import csv as _csv  # noqa: E402  (the built-in format registers itself)
 
-__all__ = ["FORMATS", "Format", "format_of", "read", "register", "write"]
+__all__ = ["FORMATS", "Format", "Table", "format_of", "read", "register", "write"]
 del _csv

@@ -364,7 +364,7 @@ def save_study_figures(
 ) -> list[Path]:
     """Write :func:`study_figures` to ``out/figures/NAME.fmt``, the metrics shared among up to
     ``workers`` forked processes (default: one per usable core); returns the paths."""
-    from ..plots import start_in_workers, usable_cores
+    from ..figure_workers import start_in_workers, usable_cores
 
     folder = Path(out) / "figures"
     folder.mkdir(parents=True, exist_ok=True)

@@ -16,8 +16,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .stepper import Stepper, stepper
-
 
 @dataclass(frozen=True)
 class Conditions:
@@ -59,14 +57,6 @@ def control_every(conditions: Sequence[Conditions], sampled: bool) -> int:
             "give control_every (--control-rate) or sampled"
         )
     return every
-
-
-def integrator(conditions: Sequence[Conditions]) -> Stepper:
-    """The integrator the runs share, or ``ValueError`` when they differ or it is unknown."""
-    names = {c.integrator for c in conditions}
-    if len(names) != 1:
-        raise ValueError("the runs of a batch share one integrator; batch runs of one integrator")
-    return stepper(names.pop())
 
 
 # --- the actuator ----------------------------------------------------------------------------

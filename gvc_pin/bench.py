@@ -624,7 +624,9 @@ def bench_batched(
         **({"MISSES the target: over it per step by [µs]": per_step - 0.5 * floor} if command_ratio > 0.5 else {}),
         "  made of: the run in process (both laws, everything recorded) per step [µs]": in_process,
         "  made of: the files and the rest (--no-plots per step minus the above) [µs]": bare_step - in_process,
-        "  made of: figures (per step with them minus --no-plots) [µs]": per_step - bare_step,
+        "  made of: figures (per step with them minus --no-plots; < 0: the longer run hides more) [µs]": (
+            per_step - bare_step
+        ),
     }
     return {
         floor_title: {"naive run, both laws (minimal_loop.py, median of 4) [s]": naive_run_s},

@@ -24,13 +24,14 @@ def rng():
     return np.random.default_rng(20261213)
 
 
-def _wait_for(predicate, timeout, what):
+def wait_for(predicate, timeout, what):
+    """Poll ``predicate`` every 0.2 s until it holds; ``TimeoutError`` naming ``what`` after ``timeout`` s."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if predicate():
             return
         time.sleep(0.2)
-    raise TimeoutError(f"{what} did not start within {timeout} s")
+    raise TimeoutError(f"{what} did not happen within {timeout} s")
 
 
 def _whole_json(path) -> bool:
@@ -59,7 +60,7 @@ def dask_scheduler(tmp_path_factory):
     try:
         scheduler = [dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--scheduler-file", info]
         procs.append(subprocess.Popen([*scheduler, "--no-dashboard"], **quiet))
-        _wait_for(lambda: _whole_json(info), 60, "the Dask scheduler")
+        wait_for(lambda: _whole_json(info), 60, "the Dask scheduler")
         for _ in range(2):
             cmd = [dask, "worker", "--scheduler-file", info, "--host", "127.0.0.1", *worker]
             procs.append(subprocess.Popen(cmd, cwd=tmp, **quiet))

@@ -6,7 +6,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from collections import Counter
 
 import numpy as np
@@ -19,7 +18,7 @@ from gvc_pin.study.cli import main as gvc_study
 from gvc_pin.study.execute import execute
 from gvc_pin.study.spec import StudyError, read, to_argv
 
-from conftest import ROOT, YASUKAWA
+from conftest import ROOT, YASUKAWA, wait_for
 
 """gvc-sim options announced by the lead but not merged yet (the example studies use them)."""
 
@@ -277,24 +276,6 @@ def test_a_changed_study_is_refused_unless_restart(tmp_path, capsys):
     assert load(out)["kd"].tolist() == [3] * 4 + [9] * 4
 
 
-def _readable_json(path) -> bool:
-    """The file exists and holds whole JSON (not half written)."""
-    try:
-        json.loads(path.read_text())
-    except (OSError, ValueError):
-        return False
-    return True
-
-
-def _wait_for(predicate, timeout, what):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return
-        time.sleep(0.2)
-    raise TimeoutError(f"{what} did not start within {timeout} s")
-
-
 def test_dask_cluster_gives_the_same_table(local_table, tmp_path, dask_scheduler):
     """A real scheduler and two workers, each its own process, on 127.0.0.1 (conftest's cluster)."""
     path, _, df = local_table
@@ -350,7 +331,7 @@ def test_ctrl_c_then_the_same_command_ends_with_the_uninterrupted_table(tmp_path
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     proc = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        _wait_for(lambda: len(list((out / "parts").glob("*.parquet"))) >= 2 or proc.poll() is not None, 60, "parts")
+        wait_for(lambda: len(list((out / "parts").glob("*.parquet"))) >= 2 or proc.poll() is not None, 60, "parts")
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
     finally:

@@ -9,7 +9,6 @@ import signal
 import socket
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pandas as pd
@@ -20,7 +19,7 @@ from gvc_pin.study.cli import main as gvc_study
 from gvc_pin.study.execute import execute
 from gvc_pin.study.spec import read
 
-from conftest import ROOT, YASUKAWA
+from conftest import ROOT, YASUKAWA, wait_for
 
 ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
 STUDY = [sys.executable, "-m", "gvc_pin.study.cli"]
@@ -34,15 +33,6 @@ def _study(tmp_path, text, name="s.toml"):
 
 def _errors(err: str) -> list[str]:
     return [ln for ln in err.splitlines() if not ln.startswith("gvc-study: warning: ")]
-
-
-def _wait_for(predicate, timeout, what):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return
-        time.sleep(0.1)
-    raise TimeoutError(f"{what} did not happen within {timeout} s")
 
 
 def _parts(out):
@@ -234,7 +224,7 @@ def test_a_directory_in_use_is_refused_and_a_dead_holder_holds_nothing(six, tmp_
 def _kill_when(command, out, predicate):
     proc = subprocess.Popen(command, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        _wait_for(lambda: predicate() or proc.poll() is not None, 120, "the moment to kill")
+        wait_for(lambda: predicate() or proc.poll() is not None, 120, "the moment to kill")
     finally:
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
@@ -302,7 +292,7 @@ def test_a_dask_worker_killed_mid_study_leaves_no_row_missing(six_long, tmp_path
         )
     ]
     try:
-        _wait_for(lambda: info.exists() and "address" in info.read_text(), 60, "the Dask scheduler")
+        wait_for(lambda: info.exists() and "address" in info.read_text(), 60, "the Dask scheduler")
         address = json.loads(info.read_text())["address"]
         for _ in range(2):
             procs.append(subprocess.Popen([dask, "worker", address, *worker], cwd=tmp_path, **quiet))
@@ -317,7 +307,7 @@ def test_a_dask_worker_killed_mid_study_leaves_no_row_missing(six_long, tmp_path
         study = threading.Thread(target=lambda: result.update(code=gvc_study(argv)))
         study.start()
         try:
-            _wait_for(lambda: len(_parts(out)) >= 1 or not study.is_alive(), 120, "a first chunk")
+            wait_for(lambda: len(_parts(out)) >= 1 or not study.is_alive(), 120, "a first chunk")
             procs[1].send_signal(signal.SIGKILL)  # one worker dies, likely with a chunk in hand
         finally:
             study.join(timeout=300)
@@ -411,7 +401,7 @@ def test_a_local_worker_killed_mid_study_leaves_no_row_missing(six_long, tmp_pat
     thread = threading.Thread(target=study)
     thread.start()
     try:
-        _wait_for(lambda: len(_parts(out)) >= 1 or not thread.is_alive(), 120, "a first chunk")
+        wait_for(lambda: len(_parts(out)) >= 1 or not thread.is_alive(), 120, "a first chunk")
         workers = _workers_of(os.getpid())
         assert workers, "no worker process found"
         os.kill(workers[0], signal.SIGKILL)  # likely mid-chunk; between chunks breaks the pool too

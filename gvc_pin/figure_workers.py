@@ -2,45 +2,68 @@
 
 matplotlib takes about a second to import and its first text costs more than the next, so a
 run's figures are not drawn by the process that simulates it. :func:`prestart` forks one
-process as soon as a command knows it will draw figures: it imports :mod:`gvc_pin.plots` and
-typesets a rehearsal label (:func:`gvc_pin.plots.rehearse`) while the robot is loaded and the
-run simulated, on a core the simulation leaves idle. :func:`start_figures` hands it the
-results (pickled through a pipe); it forks one worker per usable core from its warmed state,
-and they draw the figures while the caller writes its other files.
+process as soon as a command knows it will draw figures: it imports :mod:`gvc_pin.plots`,
+typesets a rehearsal label (:func:`gvc_pin.plots.rehearse`) and makes blank figures
+(:func:`gvc_pin.plots.blank`: panels and ticks, a quarter of a figure's cost) until the results
+come, while the robot is loaded and the run simulated, on a core the simulation leaves idle.
+:func:`start_figures` hands it the results (pickled through a pipe); it forks one worker per
+figure from its warmed state, each with its blank, and the system shares the cores among them
+while the caller writes its other files.
 
 This module imports no matplotlib: the command's own process never does.
 """
 
 from __future__ import annotations
 
+import gc
+import itertools
 import multiprocessing
 import os
+import sys
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
 from multiprocessing.connection import Connection
+from multiprocessing.process import BaseProcess
 from pathlib import Path
 from typing import Any
 
 from .figureset import figure_names
 
+MAX_BLANKS = 8
+"""Blank figures the process of :func:`prestart` makes at most while it waits (a run has up to five figures)."""
+
 
 class Pending:
     """Work handed to forked worker processes (:func:`start_in_workers`); :meth:`result` waits
-    and returns the workers' results in order, or raises what a worker raised."""
+    and returns the groups' results in order, or raises what a worker raised."""
 
-    def __init__(self, jobs: Sequence[Any], pool: ProcessPoolExecutor | None):
-        self._jobs, self._pool = list(jobs), pool
+    def __init__(self, done: list | None, workers: Sequence[tuple[BaseProcess, Connection, list[int]]] = ()):
+        self._done, self._workers = done, list(workers)
 
     def result(self) -> list:
+        if self._done is not None:
+            return self._done
+        out: dict[int, Any] = {}
         try:
-            return [job.result() if isinstance(job, Future) else job for job in self._jobs]
+            for _, conn, indices in self._workers:
+                try:
+                    reply = conn.recv()
+                except EOFError:
+                    reply = RuntimeError("a figure worker stopped without drawing its figures")
+                if isinstance(reply, BaseException):
+                    raise reply
+                out.update(zip(indices, reply, strict=True))
         finally:
             self.cancel()
+        return [out[i] for i in sorted(out)]
 
     def cancel(self) -> None:
-        """Stop what has not started and wait for what has (so nothing is written afterwards)."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
+        """Stop the workers that are still drawing and wait until they have stopped (so nothing
+        is written afterwards)."""
+        for process, conn, _ in self._workers:
+            if process.exitcode is None:
+                process.terminate()
+            process.join()
+            conn.close()
 
 
 def usable_cores() -> int:
@@ -55,19 +78,50 @@ def can_fork() -> bool:
 
 def start_in_workers(function: Callable[..., Any], groups: list[tuple], workers: int | None = None) -> Pending:
     """``function(*group)`` for every group, in up to ``workers`` forked processes (default: one
-    per usable core, at most one per group). A forked worker starts with everything its parent
-    imported and holds, so it costs milliseconds. Where processes cannot be forked (macOS,
+    per usable core, at most one per group), the groups dealt out in turn. A forked worker
+    starts with everything its parent imported and holds, its group included (nothing is
+    pickled but the answer), so it costs milliseconds. Where processes cannot be forked (macOS,
     Windows) or one worker is all there is, the groups run here, before this returns."""
     n = min(len(groups), usable_cores() if workers is None else workers)
     if n <= 1 or not can_fork():
-        return Pending([function(*group) for group in groups], None)
-    pool = ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("fork"))
+        return Pending([function(*group) for group in groups])
+    _flush()
+    context = multiprocessing.get_context("fork")
+    started = []
+    gc.freeze()  # the workers' collector leaves what they inherit alone: no page of it is copied by a collection
     try:
-        jobs = [pool.submit(function, *group) for group in groups]
+        for k in range(n):
+            indices = list(range(k, len(groups), n))
+            conn, child = context.Pipe(duplex=False)
+            process = context.Process(target=_work, args=(child, function, [groups[i] for i in indices]))
+            process.start()
+            child.close()
+            started.append((process, conn, indices))
     except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
+        Pending(None, started).cancel()
         raise
-    return Pending(jobs, pool)
+    finally:
+        gc.unfreeze()
+    return Pending(None, started)
+
+
+def _work(conn: Connection, function: Callable[..., Any], groups: list[tuple]) -> None:
+    """The body of a worker of :func:`start_in_workers`: its groups' results, or what it raised."""
+    try:
+        reply: Any = [function(*group) for group in groups]
+    except KeyboardInterrupt:  # Ctrl-C reaches the whole process group: the command reports it
+        return
+    except Exception as exc:
+        reply = exc
+    try:
+        conn.send(reply)
+    except Exception:  # an answer that does not pickle
+        conn.send(RuntimeError(f"{type(reply).__name__}: {reply}"))
+
+
+def _flush() -> None:
+    for stream in (sys.stdout, sys.stderr):  # a fork copies unwritten output: it would be written twice
+        stream.flush()
 
 
 class PendingFigures:
@@ -92,10 +146,7 @@ class FigureServer:
     paths, as :meth:`Pending.result` gives, or the exception a worker raised."""
 
     def __init__(self) -> None:
-        import sys
-
-        for stream in (sys.stdout, sys.stderr):  # a fork copies unwritten output: it would be written twice
-            stream.flush()
+        _flush()
         context = multiprocessing.get_context("fork")
         self._conn, child = context.Pipe()
         self._process = context.Process(target=_serve, args=(child, self._conn), name="gvc-pin figures")
@@ -150,14 +201,18 @@ def discard() -> None:
 
 
 def _serve(conn: Connection, parent_end: Connection) -> None:
-    """The body of :class:`FigureServer`: rehearse, wait for the job, draw it, answer (the
-    parent's end of the pipe is closed here, so a parent that dies is seen as the end)."""
+    """The body of :class:`FigureServer`: rehearse, make blank figures until the job comes, draw
+    it, answer (the parent's end of the pipe is closed here, so a parent that dies is seen as
+    the end)."""
     parent_end.close()
+    blanks: list = []
     try:
         try:
             from . import plots
 
             plots.rehearse()
+            while len(blanks) < MAX_BLANKS and not conn.poll():
+                blanks.append(plots.blank())
         except Exception:
             pass
         try:
@@ -168,7 +223,7 @@ def _serve(conn: Connection, parent_end: Connection) -> None:
             return
         results, out, fmt, workers, kw = job
         try:
-            pending = start_figures(results, out, fmt, workers=workers, prestarted=False, **kw)
+            pending = start_figures(results, out, fmt, workers=workers, prestarted=False, blanks=blanks, **kw)
             reply: Any = pending._pending.result()
         except Exception as exc:
             reply = exc
@@ -186,12 +241,16 @@ def start_figures(
     fmt: str = "png",
     workers: int | None = None,
     prestarted: bool = True,
+    blanks: Sequence[Any] = (),
     **kw: Any,
 ) -> PendingFigures:
-    """Start :func:`gvc_pin.plots.save_figures` in worker processes (one figure or more each),
-    so the figures are drawn while the caller writes its other files, and on two cores in about
-    half the time. The process of :func:`prestart`, when there is one (and ``prestarted``), draws
-    them: it forks the workers from its warmed state. Otherwise this process forks them."""
+    """Start :func:`gvc_pin.plots.save_figures` in worker processes, so the figures are drawn
+    while the caller writes its other files, and on two cores in about half the time. The
+    process of :func:`prestart`, when there is one (and ``prestarted``), draws them: it forks
+    the workers from its warmed state. Otherwise this process forks them. A process that has
+    imported matplotlib forks one worker per figure (the system balances them over the cores),
+    each figure drawn into one of ``blanks`` while they last; one that has not forks one per
+    core (each imports it)."""
     names = figure_names(results)
     out = Path(out_dir)
     order = [out / f"{name}.{fmt}" for name in names]
@@ -199,20 +258,31 @@ def start_figures(
         server = _PRESTARTED.pop()
         server.submit((dict(results), out, fmt, workers, kw))
         return PendingFigures(server, order)
-    n = max(1, min(len(names), usable_cores() if workers is None else workers))
-    # the costliest first, spread over the workers: on two, figure 4 + figure 2 and comparison + figure 3
-    groups = [(results, out, fmt, names[::-1][i::n], kw) for i in range(n)]
+    warm = "gvc_pin.plots" in sys.modules
+    n = max(1, min(len(names), workers or (len(names) if warm else usable_cores())))
+    # the costliest first, dealt out in turn (on two workers: figure 4 + figure 2 and figure 3 + comparison)
+    ranked = sorted(range(len(names)), key=lambda i: _COST.get(names[i], 0), reverse=True)
+    shares = [[names[i] for i in ranked[k::n]] for k in range(n)]
+    spare = iter(blanks)  # every blank fits every figure
+    groups = [(results, out, fmt, share, kw, list(itertools.islice(spare, len(share)))) for share in shares]
     return PendingFigures(start_in_workers(_save_group, groups, n), order)
 
 
-def _save_group(results: Mapping[str, Any], out: Path, fmt: str, names: list[str], kw: dict) -> list[Path]:
-    """One worker's share of :func:`start_figures`."""
-    from .plots import save_figures
+_COST = {"figure4": 4, "figure3": 3, "figure2": 2, "comparison": 1}
+"""The figures' relative cost of drawing, to deal the costliest out first."""
 
-    return save_figures(results, out, fmt, names=names, **kw)
+
+def _save_group(
+    results: Mapping[str, Any], out: Path, fmt: str, names: list[str], kw: dict, blanks: list
+) -> list[Path]:
+    """One worker's share of :func:`start_figures`."""
+    from . import plots
+
+    return plots.save_figures(results, out, fmt, names=names, blanks=blanks, **kw)
 
 
 __all__ = [
+    "MAX_BLANKS",
     "FigureServer",
     "Pending",
     "PendingFigures",

@@ -8,6 +8,10 @@ Each ``figureN(gvc, classical)`` takes the GVC and the classical :class:`Simulat
     fig = plots.figure2(results["gvc"], results["classical"], t_f=1.0)
     fig.axes[3].set_ylim(1e-4, 1)
 
+Every figure function also takes ``fig``, an empty figure of :func:`blank` to draw into
+(default: a new one), so a process can make its figures' panels and ticks before the results
+come; the figure is the same, pixel for pixel.
+
 :func:`comparison` draws ‖θ̃‖, ‖θ̃̇‖, K and ‖τ‖ of every controller of a run. :func:`figures`
 makes the comparison always and Figures 2-4 when the run has both of the paper's controllers;
 :func:`save_figures` writes them. Figures are made with ``Figure`` objects directly (no pyplot, no
@@ -52,8 +56,7 @@ from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 from matplotlib.layout_engine import ConstrainedLayoutEngine
 from matplotlib.lines import Line2D
-from matplotlib.ticker import FuncFormatter, MaxNLocator, NullLocator
-from scipy.integrate import cumulative_trapezoid
+from matplotlib.ticker import AutoLocator, FuncFormatter, MaxNLocator, NullLocator
 
 from .controllers import PAPER_CONTROLLERS, style
 from .figureset import figure_names
@@ -205,13 +208,43 @@ def _title(what: str, label: str | None, conditions: str | None) -> str:
     return "\n".join(lines).replace("\u00a0", " ")  # no-break spaces only while wrapping
 
 
-def _new_figure(title: str) -> tuple[Figure, list[Axes]]:
+BLANK_TICKS = 10
+"""Major ticks :func:`blank` makes on each axis (a time axis of 0-3 s has 9)."""
+
+
+def blank() -> Figure:
+    """An empty figure as every figure of this module starts: :data:`FIGSIZE` at :data:`DPI`,
+    an Agg canvas and its renderer, a 2x2 grid of panels, each axis with :data:`BLANK_TICKS`
+    major ticks already made. ``figure2(..., fig=blank())`` draws exactly what ``figure2(...)``
+    draws; a process that waits for results makes its blanks beforehand (ticks and panels are
+    a quarter of a figure's cost; :mod:`gvc_pin.figure_workers`)."""
     layout = ConstrainedLayoutEngine(w_pad=0.04, h_pad=0.04, wspace=0.02, hspace=0.04)
     fig = Figure(figsize=FIGSIZE, dpi=DPI, layout=layout)
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(2, 2).ravel().tolist()
+    FigureCanvasAgg(fig).get_renderer()
+    fig.subplots(2, 2)
+    for ax in fig.axes:
+        ax.xaxis.get_major_ticks(BLANK_TICKS)
+        ax.yaxis.get_major_ticks(BLANK_TICKS)
+    return fig
+
+
+def _is_blank(fig: Figure) -> bool:
+    return (
+        len(fig.axes) == 4
+        and not fig.texts
+        and isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine)
+        and all(not ax.lines and not ax.texts and not ax.get_title() and ax.get_legend() is None for ax in fig.axes)
+    )
+
+
+def _new_figure(title: str, fig: Figure | None = None) -> tuple[Figure, list[Axes]]:
+    """A new figure (:func:`blank`), or ``fig`` when it is one, titled."""
+    if fig is None:
+        fig = blank()
+    elif not _is_blank(fig):
+        raise ValueError("fig must be an empty figure of plots.blank(); draw each figure into its own")
     fig.suptitle(title, fontsize=14)
-    return fig, axes
+    return fig, list(fig.axes)
 
 
 def _mark_t_f(ax: Axes, t_f: float | None) -> None:
@@ -335,6 +368,9 @@ def _finish(fig: Figure) -> Figure:
     """The cheap ticks of a drawn figure: log axes spanning more than :data:`MINOR_DECADES`
     decades keep their major ticks only, labelled as plain text (:func:`power_of_ten`)."""
     for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if axis.get_scale() == "linear" and isinstance(axis.get_major_locator(), AutoLocator):
+                axis.set_major_locator(MaxNLocator(nbins=5, steps=[1, 2, 2.5, 5, 10]))
         if ax.get_yscale() == "log":
             lo, hi = ax.get_ylim()
             if lo > 0 and hi / lo > 10**MINOR_DECADES:
@@ -352,6 +388,7 @@ def figure2(
     t_f: float | None = None,
     label: str | None = None,
     conditions: str | None = None,
+    fig: Figure | None = None,
 ) -> Figure:
     """Figure 2: (a) desired trajectories θ_d,k and velocities θ̇_d,k; (b) joint position errors
     θ̃_k of the GVC controller; (c) the same for the classical (CL) one, on the y-range of (b);
@@ -363,10 +400,12 @@ def figure2(
     ref = _first(gvc, classical)
     t_f = _end_of_motion(ref, t_f)
     title = _title("Figure 2: trajectories and joint position errors", label, _conditions(conditions, gvc, classical))
-    fig, (a, b, c, d) = _new_figure(title)
+    fig, (a, b, c, d) = _new_figure(title, fig)
     n = ref.v_des.shape[1]
     theta_d, theta_label = ref.q_des, r"\theta_{{d,{k}}}"
     if ref.q_des.shape[1] != n:  # continuous joints (cos, sin): show the joint angle travelled instead
+        from scipy.integrate import cumulative_trapezoid  # here: scipy.integrate takes 0.4 s to import
+
         theta_d = cumulative_trapezoid(ref.v_des, ref.t, axis=0, initial=0.0)
         theta_label = r"\theta_{{d,{k}}} - \theta_{{d,{k}}}(0)"
 
@@ -408,6 +447,7 @@ def figure3(
     t_f: float | None = None,
     label: str | None = None,
     conditions: str | None = None,
+    fig: Figure | None = None,
 ) -> Figure:
     """Figure 3: (a) ‖θ̃̇‖ of both controllers, log scale; (b) joint torques τ_k, GVC (solid) and
     CL (dashed, thin), with the torque limits ±L_k when the run has them; (c) quasi-velocities
@@ -416,7 +456,7 @@ def figure3(
     ref = _first(gvc, classical)
     t_f = _end_of_motion(ref, t_f)
     what = "Figure 3: velocity errors, torques, quasi-velocities and N"
-    fig, (a, b, c, d) = _new_figure(_title(what, label, _conditions(conditions, gvc, classical)))
+    fig, (a, b, c, d) = _new_figure(_title(what, label, _conditions(conditions, gvc, classical)), fig)
     n = ref.tau.shape[1]
     colors = joint_colors(n)
 
@@ -473,6 +513,7 @@ def figure4(
     t_f: float | None = None,
     label: str | None = None,
     conditions: str | None = None,
+    fig: Figure | None = None,
 ) -> Figure:
     """Figure 4: (a) ‖Υ⁻¹‖₂ of the GVC run with the line 1 (Remark 3); (b) phase curves per joint,
     CL joint velocity v_k (dashed) and GVC quasi-velocity u_k (solid) against θ̃_k, the state at
@@ -481,7 +522,7 @@ def figure4(
     ref = _first(gvc, classical)
     t_f = _end_of_motion(ref, t_f)
     what = "Figure 4: transformation norm, phase curves and kinetic energy"
-    fig, (a, b, c, d) = _new_figure(_title(what, label, _conditions(conditions, gvc, classical)))
+    fig, (a, b, c, d) = _new_figure(_title(what, label, _conditions(conditions, gvc, classical)), fig)
     n = ref.e.shape[1]  # velocity coordinates: nq > nv with continuous joints
     colors = joint_colors(n)
     has_gvc = gvc is not None and gvc.u is not None
@@ -549,6 +590,7 @@ def comparison(
     t_f: float | None = None,
     label: str | None = None,
     conditions: str | None = None,
+    fig: Figure | None = None,
 ) -> Figure:
     """Every controller of a run: (a) ‖θ̃‖, (b) ‖θ̃̇‖ and (c) the kinetic energy K (eq. 7), log
     scales, and (d) the torque norm ‖τ‖, each controller in its colour and label of
@@ -559,7 +601,7 @@ def comparison(
     runs = list(results.values())
     t_f = _end_of_motion(runs[0], t_f)
     what = f"Comparison of {len(runs)} controller{'s' if len(runs) > 1 else ''}: errors, kinetic energy and torque"
-    fig, (a, b, c, d) = _new_figure(_title(what, label, _conditions(conditions, *runs)))
+    fig, (a, b, c, d) = _new_figure(_title(what, label, _conditions(conditions, *runs)), fig)
     panels = (
         (a, "e_norm", r"(a) joint position error norms $\|\tilde\theta\|$ (log scale)", r"$\|\tilde\theta\|$ [rad]"),
         (
@@ -594,6 +636,7 @@ def taskspace(
     t_f: float | None = None,
     label: str | None = None,
     conditions: str | None = None,
+    fig: Figure | None = None,
 ) -> Figure:
     """The task-space frame of every controller of a run (results with ``x`` and ``x_des``, see
     :mod:`gvc_pin.taskspace`): its desired path (black) and each controller's, seen from above
@@ -606,7 +649,7 @@ def taskspace(
     assert x_des is not None  # runs holds the results with a task-space path only
     t_f = _end_of_motion(ref, t_f)
     what = f"Task space: the path of frame {ref.frame!r} and its error" if ref.frame else "Task space"
-    fig, (a, b, c, d) = _new_figure(_title(what, label, _conditions(conditions, *runs)))
+    fig, (a, b, c, d) = _new_figure(_title(what, label, _conditions(conditions, *runs)), fig)
     views = ((a, 0, 1, "(a) from above"), (b, 0, 2, "(b) from the side"), (c, 1, 2, "(c) from the front"))
     for ax, i, j, title in views:
         ax.set_title(title, fontsize=11)
@@ -659,11 +702,13 @@ def figures(
     conditions: str | None = None,
     names: Sequence[str] | None = None,
     t_range: tuple[float, float] | None = None,
+    blanks: Sequence[Figure] = (),
 ) -> dict[str, Figure]:
     """The figures of the results of :func:`gvc_pin.scenario.run`: Figures 2-4 when both of the
     paper's controllers (:data:`gvc_pin.controllers.PAPER_CONTROLLERS`) were run, always the
     :func:`comparison` of every controller, and the :func:`taskspace` figure when the results
-    carry their frame's positions (only those in ``names`` when given)."""
+    carry their frame's positions (only those in ``names`` when given). The first figures are
+    drawn into ``blanks`` (figures of :func:`blank`, one each, in order), the others into new ones."""
     if not results:
         raise ValueError("no results to plot; run at least one controller")
     if label is None:  # the robot's name, also for results read back from files
@@ -671,14 +716,15 @@ def figures(
     classical_name, gvc_name = PAPER_CONTROLLERS  # the paper's pair: (classical law eq. 8, GVC law eq. 10)
     wanted = figure_names(results) if names is None else [n for n in figure_names(results) if n in names]
     out = {}
-    for name in wanted:
+    for i, name in enumerate(wanted):
+        kw: dict[str, Any] = {"t_f": t_f, "label": label, "conditions": conditions}
+        kw["fig"] = blanks[i] if i < len(blanks) else None
         if name == "comparison":
-            out[name] = comparison(results, t_f=t_f, label=label, conditions=conditions)
+            out[name] = comparison(results, **kw)
         elif name == "taskspace":
-            out[name] = taskspace(results, t_f=t_f, label=label, conditions=conditions)
+            out[name] = taskspace(results, **kw)
         else:
-            pair = (results[gvc_name], results[classical_name])
-            out[name] = FIGURES[name](*pair, t_f=t_f, label=label, conditions=conditions)
+            out[name] = FIGURES[name](results[gvc_name], results[classical_name], **kw)
         if t_range is not None:
             set_time_range(out[name], t_range)
     return out
@@ -722,17 +768,21 @@ def save_figures(
     conditions: str | None = None,
     names: Sequence[str] | None = None,
     t_range: tuple[float, float] | None = None,
+    blanks: Sequence[Figure] = (),
 ) -> list[Path]:
     """Write the :func:`figures` as ``out_dir/<name>.<fmt>`` (``figure2``-``figure4`` when the
     paper's pair was run, ``comparison`` always), or only those in ``names``; returns the paths.
-    Each figure is made, written (:func:`write_figure`) and let go before the next."""
+    Each figure is made (the first ones into ``blanks``, see :func:`figures`), written
+    (:func:`write_figure`) and let go before the next."""
     if fmt not in FORMATS:
         raise ValueError(f"unknown figure format {fmt!r}; choose one of {', '.join(FORMATS)}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    for name in figure_names(results) if names is None else [n for n in figure_names(results) if n in names]:
-        (fig,) = figures(results, t_f=t_f, label=label, conditions=conditions, names=(name,), t_range=t_range).values()
+    wanted = figure_names(results) if names is None else [n for n in figure_names(results) if n in names]
+    for i, name in enumerate(wanted):
+        kw: dict[str, Any] = {"t_f": t_f, "label": label, "conditions": conditions, "t_range": t_range}
+        (fig,) = figures(results, names=(name,), blanks=blanks[i : i + 1], **kw).values()
         paths.append(write_figure(fig, out / f"{name}.{fmt}", fmt, dpi))
     return paths
 
@@ -760,7 +810,7 @@ def place(fig: Figure) -> bool:
     width, height, pad = fig.bbox.width, fig.bbox.height, PAD * fig.dpi
     left, right, top, bottom = np.zeros(ncols), np.zeros(ncols), np.zeros(nrows), np.zeros(nrows)
     for ax, (r, c) in zip(fig.axes, at, strict=True):
-        box, outer = ax.get_window_extent(renderer), ax.get_tightbbox(renderer)
+        box, outer = ax.get_window_extent(renderer), ax.get_tightbbox(renderer, bbox_extra_artists=_unclipped(ax))
         if outer is None:
             continue
         left[c], right[c] = max(left[c], box.x0 - outer.x0), max(right[c], outer.x1 - box.x1)
@@ -780,7 +830,23 @@ def place(fig: Figure) -> bool:
     _drop_layout_engine(fig)
     for ax, (r, c) in zip(fig.axes, at, strict=True):
         ax.set_position((x0[c] / width, (y1[r] - h) / height, w / width, h / height))
+        _keep_title(ax)
     return True
+
+
+def _unclipped(ax: Axes) -> list:
+    """The artists of ``ax`` that can reach outside it (legends, texts): not those clipped to a
+    box (data lines are clipped to the panel), whose extents need not be measured."""
+    return [a for a in ax.get_default_bbox_extra_artists() if not (a.get_clip_on() and a.get_clip_box() is not None)]
+
+
+def _keep_title(ax: Axes) -> None:
+    """Keep the title where it was measured (:func:`place`): the draw does not place it again, a
+    second measurement of the y axis. Only a title at the top of its panel, where nothing
+    above the panel (an offset text, top ticks) moved it; the panels keep their sizes, so it
+    stays there."""
+    if ax.title.get_position()[1] == 1.0 and getattr(ax, "_autotitlepos", None):
+        ax._autotitlepos = False  # type: ignore[attr-defined]  # what set_title(y=...) sets, without resetting the title's style
 
 
 def _drop_layout_engine(fig: Figure) -> None:
@@ -823,6 +889,7 @@ def rehearse() -> None:
 __all__ = [
     "FORMATS",
     "MAX_POINTS",
+    "blank",
     "comparison",
     "decimate",
     "decimate_path",

@@ -584,3 +584,80 @@ def test_a_run_that_fails_leaves_no_figure_process(tmp_path, capsys):
     assert "no such file" in capsys.readouterr().err
     assert not multiprocessing.active_children()
     assert not list(tmp_path.glob("*.png"))
+
+
+# --- blanks and workers -------------------------------------------------------------------------
+
+
+def _plain_figure():
+    """A 2x2 figure made here as matplotlib makes one, no tick made in advance."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.layout_engine import ConstrainedLayoutEngine
+
+    fig = Figure(figsize=plots.FIGSIZE, dpi=plots.DPI, layout=ConstrainedLayoutEngine())
+    FigureCanvasAgg(fig)
+    fig.subplots(2, 2)
+    return fig
+
+
+def test_a_figure_drawn_into_a_blank_is_the_figure_drawn_from_nothing(paper, tmp_path):
+    """plots.blank makes ticks beforehand: the pixels are those of a figure whose ticks matplotlib
+    made while drawing (every figure of the paper run, its task-space figure included)."""
+    results = paper[1]
+    names = plots.figure_names(results)
+    made = plots.save_figures(results, tmp_path / "blank", t_f=1.0, blanks=[plots.blank() for _ in names])
+    plain = plots.save_figures(results, tmp_path / "plain", t_f=1.0, blanks=[_plain_figure() for _ in names])
+    assert [p.name for p in made] == [f"{name}.png" for name in names]
+    for a, b in zip(made, plain, strict=True):
+        assert a.read_bytes() == b.read_bytes(), a.name
+
+
+def test_a_figure_is_drawn_only_into_an_empty_figure(paper):
+    used = plots.figure2(paper[1]["gvc"], paper[1]["classical"], t_f=1.0)
+    with pytest.raises(ValueError, match=r"empty figure of plots\.blank"):
+        plots.figure3(paper[1]["gvc"], paper[1]["classical"], fig=used)
+
+
+def test_figures_drawn_by_forked_workers_are_those_drawn_here(paper, tmp_path):
+    """start_figures forks one worker per figure (nothing pickled: each inherits the results and
+    its blank); what they write is byte for byte what this process writes."""
+    from gvc_pin.figure_workers import can_fork, start_figures
+
+    results = paper[1]
+    names = plots.figure_names(results)
+    pending = start_figures(results, tmp_path / "w", prestarted=False, blanks=[plots.blank()], t_f=1.0)
+    written = pending.result()
+    here = plots.save_figures(results, tmp_path / "here", t_f=1.0)
+    assert [p.name for p in written] == [p.name for p in here] == [f"{n}.png" for n in names]
+    for a, b in zip(written, here, strict=True):
+        assert a.read_bytes() == b.read_bytes(), a.name
+    if can_fork():
+        import multiprocessing
+
+        assert not multiprocessing.active_children()
+
+
+def test_a_worker_that_fails_raises_its_error_here_and_cancel_stops_the_others(tmp_path):
+    import multiprocessing
+    import time
+
+    from gvc_pin.figure_workers import can_fork, start_in_workers
+
+    if not can_fork():
+        pytest.skip("workers are forked only where processes can be forked")
+
+    def job(seconds, fail):
+        time.sleep(seconds)
+        if fail:
+            raise RuntimeError("the renderer ran out of memory")
+        return seconds
+
+    assert start_in_workers(job, [(0.0, False), (0.01, False), (0.0, False)], 2).result() == [0.0, 0.01, 0.0]
+    with pytest.raises(RuntimeError, match="ran out of memory"):
+        start_in_workers(job, [(0.0, True), (0.0, False)], 2).result()
+    assert not multiprocessing.active_children()
+    pending = start_in_workers(job, [(60.0, False), (60.0, False)], 2)
+    started = time.monotonic()
+    pending.cancel()
+    assert time.monotonic() - started < 30 and not multiprocessing.active_children()

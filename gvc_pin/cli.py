@@ -8,33 +8,18 @@ import shlex
 import sys
 import time
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from difflib import get_close_matches
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from . import args as args_
-from .args import UsageError
-from .configure import configure as configure_scenario
-from .configure import warn
+from .args import OneLineParser, UsageError
+from .configure import configure, warn
 from .controllers import PAPER_CONTROLLERS
-from .report import (  # noqa: F401 - moved to gvc_pin.report; re-exported for their users
-    METRIC_ROWS,
-    QUANTITIES,
-    REPORT_TIMES,
-    ROUNDING,
+from .report import (  # noqa: F401 - best_of and ordinal: their home is gvc_pin.report, re-exported for users
     Progress,
-    _cells,
-    _describe,
-    _fmt,
-    _origin,
-    _pad,
-    _ratio,
-    _time,
-    _width,
-    _written,
     best_of,
     format_table,
     list_controllers,
@@ -43,6 +28,7 @@ from .report import (  # noqa: F401 - moved to gvc_pin.report; re-exported for t
     ordinal,
     summarize,
 )
+from .report.console import _describe, _written
 from .results import RunRecord, read_summary, write_results
 from .robot import (
     Robot,
@@ -58,13 +44,6 @@ from .simulate import SimulationDiverged, time_grid
 from .taskspace import task_frame
 from .trajectories import trajectory_class
 
-# the argparse types live in gvc_pin.args; their old names here keep working
-OneLineParser, whole_number = args_.OneLineParser, args_.whole_number
-_numbers, _positive, _nonnegative_numbers = args_.numbers, args_.positive, args_.nonnegative_numbers
-_pair, _noise, _percent, _payload, _limit = args_.pair, args_.noise, args_.percent, args_.payload, args_.limit
-_time_range, _controllers, _robot, _out = args_.time_range, args_.controllers, args_.robot, args_.out
-_names, _trajectory, _whole, _seed = args_.names, args_.trajectory, args_.whole, args_.seed
-
 
 def build_parser() -> argparse.ArgumentParser:
     """gvc-sim's parser: every option of :data:`gvc_pin.settings.SETTINGS`."""
@@ -74,17 +53,6 @@ def build_parser() -> argparse.ArgumentParser:
         "and GVC (eqs. 9-10) sliding-mode controllers and compare them. Defaults reproduce Section 4 of the paper.",
     )
     return add_arguments(p)
-
-
-def configure(
-    args: argparse.Namespace,
-    robot: Robot,
-    base: Scenario | None = None,
-    controllers: tuple[str, ...] = PAPER_CONTROLLERS,
-    note: Callable[[str], None] | None = None,
-) -> Scenario:
-    """The scenario of a command line (:func:`gvc_pin.configure.configure` of its options)."""
-    return configure_scenario(args, robot, base, controllers, note)
 
 
 PER_JOINT = {"kd": ("kd", "--kd"), "lam": ("lam", "--lambda"), "torque_limit": ("torque_limit", "--torque-limit")}
@@ -146,7 +114,7 @@ def _given(argv: Sequence[str]) -> set[str]:
     return set(vars(p.parse_args(argv)))
 
 
-def apply_scenario_file(args: argparse.Namespace, parser: argparse.ArgumentParser, given: set[str]) -> None:
+def apply_scenario_file(args: argparse.Namespace, given: set[str]) -> None:
     """Fill the options not ``given`` on the command line from ``args.scenario``: a TOML table of
     settings (:data:`gvc_pin.settings.SETTINGS`) by their CLI names (``kd = 9``, ``lambda = [12,
     12, 12]``, ``start = "0,0.5,1"``) or their Scenario fields (``lam``, ``t_f``, ``offset``: a
@@ -207,13 +175,12 @@ def estimate_seconds(robot: Robot, scenario: Scenario, controllers: Sequence[str
 def prepare(argv: Sequence[str]) -> tuple[argparse.Namespace, Robot, Scenario, tuple[str, ...]]:
     """Parse a gvc-sim command line into (options, robot, scenario, controllers), as a run of it
     would use them; ``UsageError``/``RobotError`` (ValueErrors) for bad input."""
-    parser = build_parser()
-    args = parser.parse_args(list(argv))
-    return (args, *_prepare(args, parser, list(argv)))
+    args = build_parser().parse_args(list(argv))
+    return (args, *_prepare(args, list(argv)))
 
 
-def _prepare(args, parser, argv) -> tuple[Robot, Scenario, tuple[str, ...]]:
-    apply_scenario_file(args, parser, _given(argv))
+def _prepare(args: argparse.Namespace, argv: list[str]) -> tuple[Robot, Scenario, tuple[str, ...]]:
+    apply_scenario_file(args, _given(argv))
     _check_outputs(args)
     record = _record(args)
     robot = _robot_of(args, record)
@@ -346,7 +313,7 @@ def _main(argv: list[str]) -> int:
 
         prestart()
     try:
-        robot, scenario, chosen = _prepare(args, parser, argv)
+        robot, scenario, chosen = _prepare(args, argv)
         if args.bench:
             from .bench import bench, format_bench
 

@@ -16,7 +16,6 @@ This module imports no matplotlib: the command's own process never does.
 from __future__ import annotations
 
 import gc
-import itertools
 import multiprocessing
 import os
 import sys
@@ -26,10 +25,10 @@ from multiprocessing.process import BaseProcess
 from pathlib import Path
 from typing import Any
 
-from .figureset import figure_names
+from .figureset import FIGURE_NAMES, figure_names
 
-MAX_BLANKS = 8
-"""Blank figures the process of :func:`prestart` makes at most while it waits (a run has up to five figures)."""
+MAX_BLANKS = len(FIGURE_NAMES)
+"""Blank figures the process of :func:`prestart` makes at most while it waits: one for every figure a run can have."""
 
 
 class Pending:
@@ -40,9 +39,12 @@ class Pending:
         self._done, self._workers = done, list(workers)
 
     def result(self) -> list:
+        """Every worker's answer (so none is still writing when this returns or raises): the
+        groups' results in order, or the first error a worker raised."""
         if self._done is not None:
             return self._done
         out: dict[int, Any] = {}
+        errors = []
         try:
             for _, conn, indices in self._workers:
                 try:
@@ -50,15 +52,18 @@ class Pending:
                 except EOFError:
                     reply = RuntimeError("a figure worker stopped without drawing its figures")
                 if isinstance(reply, BaseException):
-                    raise reply
-                out.update(zip(indices, reply, strict=True))
+                    errors.append(reply)
+                else:
+                    out.update(zip(indices, reply, strict=True))
         finally:
             self.cancel()
+        if errors:
+            raise errors[0]
         return [out[i] for i in sorted(out)]
 
     def cancel(self) -> None:
-        """Stop the workers that are still drawing and wait until they have stopped (so nothing
-        is written afterwards)."""
+        """Stop the workers that are still at work and wait until they have stopped (so nothing
+        is written afterwards; a command that failed discards what they wrote)."""
         for process, conn, _ in self._workers:
             if process.exitcode is None:
                 process.terminate()
@@ -113,9 +118,14 @@ def _work(conn: Connection, function: Callable[..., Any], groups: list[tuple]) -
         return
     except Exception as exc:
         reply = exc
+    _answer(conn, reply)
+
+
+def _answer(conn: Connection, reply: Any) -> None:
+    """Send ``reply`` back, or an error saying what it was when it does not pickle."""
     try:
         conn.send(reply)
-    except Exception:  # an answer that does not pickle
+    except Exception:
         conn.send(RuntimeError(f"{type(reply).__name__}: {reply}"))
 
 
@@ -221,16 +231,13 @@ def _serve(conn: Connection, parent_end: Connection) -> None:
             return
         if job is None:
             return
-        results, out, fmt, workers, kw = job
+        results, out, fmt, kw = job
         try:
-            pending = start_figures(results, out, fmt, workers=workers, prestarted=False, blanks=blanks, **kw)
+            pending = start_figures(results, out, fmt, prestarted=False, blanks=blanks, **kw)
             reply: Any = pending._pending.result()
         except Exception as exc:
             reply = exc
-        try:
-            conn.send(reply)
-        except Exception:
-            conn.send(RuntimeError(f"{type(reply).__name__}: {reply}"))
+        _answer(conn, reply)
     except KeyboardInterrupt:  # Ctrl-C reaches the whole process group: the command reports it
         return
 
@@ -239,7 +246,6 @@ def start_figures(
     results: Mapping[str, Any],
     out_dir: str | Path,
     fmt: str = "png",
-    workers: int | None = None,
     prestarted: bool = True,
     blanks: Sequence[Any] = (),
     **kw: Any,
@@ -256,29 +262,20 @@ def start_figures(
     order = [out / f"{name}.{fmt}" for name in names]
     if prestarted and _PRESTARTED:
         server = _PRESTARTED.pop()
-        server.submit((dict(results), out, fmt, workers, kw))
+        server.submit((dict(results), out, fmt, kw))
         return PendingFigures(server, order)
-    warm = "gvc_pin.plots" in sys.modules
-    n = max(1, min(len(names), workers or (len(names) if warm else usable_cores())))
-    # the costliest first, dealt out in turn (on two workers: figure 4 + figure 2 and figure 3 + comparison)
-    ranked = sorted(range(len(names)), key=lambda i: _COST.get(names[i], 0), reverse=True)
-    shares = [[names[i] for i in ranked[k::n]] for k in range(n)]
-    spare = iter(blanks)  # every blank fits every figure
-    groups = [(results, out, fmt, share, kw, list(itertools.islice(spare, len(share)))) for share in shares]
-    return PendingFigures(start_in_workers(_save_group, groups, n), order)
+    workers = len(names) if "gvc_pin.plots" in sys.modules else usable_cores()
+    groups = [(results, out, fmt, name, kw, blanks[i : i + 1]) for i, name in enumerate(names)]
+    return PendingFigures(start_in_workers(_save_one, groups, workers), order)
 
 
-_COST = {"figure4": 4, "figure3": 3, "figure2": 2, "comparison": 1}
-"""The figures' relative cost of drawing, to deal the costliest out first."""
-
-
-def _save_group(
-    results: Mapping[str, Any], out: Path, fmt: str, names: list[str], kw: dict, blanks: list
+def _save_one(
+    results: Mapping[str, Any], out: Path, fmt: str, name: str, kw: dict, blanks: Sequence[Any]
 ) -> list[Path]:
-    """One worker's share of :func:`start_figures`."""
+    """One figure of :func:`start_figures`."""
     from . import plots
 
-    return plots.save_figures(results, out, fmt, names=names, blanks=blanks, **kw)
+    return plots.save_figures(results, out, fmt, names=(name,), blanks=blanks, **kw)
 
 
 __all__ = [
@@ -288,7 +285,6 @@ __all__ = [
     "PendingFigures",
     "can_fork",
     "discard",
-    "figure_names",
     "prestart",
     "start_figures",
     "start_in_workers",

@@ -11,6 +11,8 @@ from .controllers import PAPER_CONTROLLERS
 
 PAPER_FIGURES = ("figure2", "figure3", "figure4")
 """The paper's Figures 2-4, drawn when both of its controllers ran."""
+FIGURE_NAMES = (*PAPER_FIGURES, "comparison", "taskspace")
+"""Every figure a run can have, in the order :func:`figure_names` gives them."""
 
 
 def figure_names(results: Mapping[str, Any]) -> list[str]:
@@ -19,7 +21,8 @@ def figure_names(results: Mapping[str, Any]) -> list[str]:
     figure when the results carry their frame's positions."""
     paired = all(name in results for name in PAPER_CONTROLLERS)
     task = any(getattr(r, "x", None) is not None for r in results.values())
-    return [*(PAPER_FIGURES if paired else ()), "comparison", *(("taskspace",) if task else ())]
+    drawn = {*(PAPER_FIGURES if paired else ()), "comparison", *(("taskspace",) if task else ())}
+    return [name for name in FIGURE_NAMES if name in drawn]
 
 
-__all__ = ["PAPER_FIGURES", "figure_names"]
+__all__ = ["FIGURE_NAMES", "PAPER_FIGURES", "figure_names"]

@@ -60,7 +60,7 @@ from matplotlib.ticker import AutoLocator, FuncFormatter, MaxNLocator, NullLocat
 
 from .controllers import PAPER_CONTROLLERS, style
 from .figureset import figure_names
-from .simulate import SimulationResult
+from .result import SimulationResult
 
 FORMATS = ("png", "pdf", "svg")
 FIGSIZE = (12.0, 9.0)
@@ -209,7 +209,8 @@ def _title(what: str, label: str | None, conditions: str | None) -> str:
 
 
 BLANK_TICKS = 10
-"""Major ticks :func:`blank` makes on each axis (a time axis of 0-3 s has 9)."""
+"""Major ticks :func:`blank` makes on each axis (a linear axis has at most 7 with :func:`_finish`'s
+locator, a log axis up to 10)."""
 
 
 def blank() -> Figure:
@@ -365,8 +366,9 @@ def power_of_ten(x: float, pos: int | None = None) -> str:
 
 
 def _finish(fig: Figure) -> Figure:
-    """The cheap ticks of a drawn figure: log axes spanning more than :data:`MINOR_DECADES`
-    decades keep their major ticks only, labelled as plain text (:func:`power_of_ten`)."""
+    """The cheap ticks of a drawn figure: linear axes have at most five tick intervals (ticks
+    are most of a draw), and log axes spanning more than :data:`MINOR_DECADES` decades keep
+    their major ticks only, labelled as plain text (:func:`power_of_ten`)."""
     for ax in fig.axes:
         for axis in (ax.xaxis, ax.yaxis):
             if axis.get_scale() == "linear" and isinstance(axis.get_major_locator(), AutoLocator):
@@ -675,23 +677,6 @@ def taskspace(
     return _finish(fig)
 
 
-def save_taskspace(
-    results: Mapping[str, SimulationResult],
-    out_dir: str | Path,
-    fmt: str = "png",
-    t_f: float | None = None,
-    label: str | None = None,
-    dpi: int = DPI,
-    conditions: str | None = None,
-) -> Path | None:
-    """Write :func:`taskspace` as ``out_dir/taskspace.<fmt>`` when the results have the frame's
-    positions (``None`` otherwise)."""
-    if "taskspace" not in figure_names(results):
-        return None
-    (path,) = save_figures(results, out_dir, fmt, t_f, label, dpi, conditions, names=("taskspace",))
-    return path
-
-
 FIGURES = {"figure2": figure2, "figure3": figure3, "figure4": figure4}
 
 
@@ -835,9 +820,16 @@ def place(fig: Figure) -> bool:
 
 
 def _unclipped(ax: Axes) -> list:
-    """The artists of ``ax`` that can reach outside it (legends, texts): not those clipped to a
-    box (data lines are clipped to the panel), whose extents need not be measured."""
-    return [a for a in ax.get_default_bbox_extra_artists() if not (a.get_clip_on() and a.get_clip_box() is not None)]
+    """The artists of ``ax`` that can reach outside it (legends, texts): not those clipped to the
+    panel (the data lines), whose extents need not be measured. matplotlib's own list keeps them:
+    it compares their clip box with the panel's exactly, and the two differ by rounding."""
+    panel = ax.bbox.extents
+
+    def clipped(a) -> bool:
+        box = a.get_clip_box() if a.get_clip_on() else None
+        return box is not None and bool(np.allclose(box.extents, panel))
+
+    return [a for a in ax.get_default_bbox_extra_artists() if not clipped(a)]
 
 
 def _keep_title(ax: Axes) -> None:
@@ -903,7 +895,6 @@ __all__ = [
     "place",
     "rehearse",
     "save_figures",
-    "save_taskspace",
     "set_time_range",
     "taskspace",
     "torque_limit",

@@ -20,9 +20,10 @@ import pinocchio as pin
 from . import plant as plants
 from .controllers import PAPER_CONTROLLERS, Controller, make_controller
 from .gvc import Ordering
+from .result import SimulationResult
 from .robot import PACKAGED, Robot, is_paper_arm, joint_of_velocity
 from .settings import check_field
-from .simulate import MAX_STEPS, Conditions, SimulationResult, simulate
+from .simulate import MAX_STEPS, Conditions, simulate
 from .taskspace import task_frame, with_task_space
 from .trajectories import Quintic, Trajectory, make_trajectory, sample
 
@@ -310,7 +311,7 @@ class Scenario:
             parts.append(f"friction {_fmt(self.friction[0])} N m s/rad, {_fmt(self.friction[1])} N m")
         if self.torque_limit is not None:
             lim = self.torque_limit
-            parts.append("|τ| ≤ URDF effort" if lim == "urdf" else f"|τ| ≤ {_fmt(lim)} N m")
+            parts.append("|τ| ≤ URDF effort" if isinstance(lim, str) else f"|τ| ≤ {_fmt(lim)} N m")  # str: "urdf"
         if any(self.noise):
             parts.append(f"noise {self.noise[0]:g} rad, {self.noise[1]:g} rad/s (seed {self.sensor_seed})")
         if self.control_rate:
@@ -324,7 +325,8 @@ OPTIONAL_FIELDS = ("trajectory", "frame", "model_error_seed", "noise_seed")
 """Fields :meth:`Scenario.as_dict` leaves out when unset (summary.json files of older runs lack them)."""
 
 
-def _fmt(value) -> str:
+def _fmt(value: float | tuple[float, ...]) -> str:
+    """One number, or several in parentheses, as the run's header and conditions print them."""
     return f"{value:g}" if isinstance(value, int | float) else "(" + ", ".join(f"{x:g}" for x in value) + ")"
 
 

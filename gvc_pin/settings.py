@@ -142,6 +142,14 @@ def _level(key: str, v: Any) -> float:
     return number(key, v, minimum=0.0)
 
 
+def _percent(key: str, v: Any) -> float:
+    """A percentage in [0, 100), as ``--model-error`` takes it."""
+    value = number(key, v)
+    if not 0 <= value < 100:
+        raise ValueError(f"{key} must be a percentage in [0, 100), got {v!r}")
+    return value
+
+
 def _friction(key: str, v: Any) -> tuple[Any, Any]:
     if not isinstance(v, list | tuple) or len(v) != 2:
         raise ValueError(
@@ -326,8 +334,7 @@ SETTINGS: tuple[Setting, ...] = (
         "list_controllers",
         ("--list-controllers",),
         "list the controllers, their laws and sources",
-        role="output",
-        action="store_true",
+        **_COMMAND,
     ),
     Setting(
         "kd",
@@ -433,7 +440,7 @@ SETTINGS: tuple[Setting, ...] = (
         "number",
         "%",
         types.percent,
-        _level,
+        _percent,
         field="model_error",
         metavar="PCT",
         group=CONDITIONS,

@@ -13,7 +13,7 @@ from dataclasses import replace
 import numpy as np
 import pinocchio as pin
 
-from .simulate import SimulationResult
+from .result import SimulationResult
 
 
 def frame_index(model: pin.Model, name: str | None) -> int:

@@ -1,3 +1,3 @@
-"""The version of gvc-pin (also in pyproject.toml)."""
+"""The version of gvc-pin (pyproject.toml reads it from here)."""
 
 __version__ = "0.2.0"

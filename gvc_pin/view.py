@@ -52,8 +52,8 @@ with warnings.catch_warnings():  # meshcat 0.3 imports pyzmq's deprecated zmq.ev
     from pinocchio.visualize import MeshcatVisualizer
 
 from .controllers import style
+from .result import SimulationResult
 from .robot import Robot
-from .simulate import SimulationResult
 from .taskspace import frame_path
 
 DESIRED_COLOR = (0.35, 0.35, 0.40)

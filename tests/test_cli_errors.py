@@ -71,7 +71,11 @@ def test_scenario_file_errors(capsys, tmp_path):
     assert "did you mean kd" in one_error_line(capsys, PAPER_ARM, "--scenario", str(bad_key))
     bad_value = tmp_path / "bad_value.toml"
     bad_value.write_text("dt = -1\n")
-    assert "dt" in one_error_line(capsys, PAPER_ARM, "--scenario", str(bad_value))
+    line = one_error_line(capsys, PAPER_ARM, "--scenario", str(bad_value))
+    assert line.endswith(f"--scenario {bad_value}: dt: '-1' must be a positive number"), line
+    command = tmp_path / "command.toml"
+    command.write_text("list_controllers = true\n")  # a command, not an option of a run: refused, not ignored
+    assert "unknown option 'list_controllers'" in one_error_line(capsys, PAPER_ARM, "--scenario", str(command))
     not_toml = tmp_path / "not.toml"
     not_toml.write_text("kd = = 3\n")
     assert "not valid TOML" in one_error_line(capsys, PAPER_ARM, "--scenario", str(not_toml))

@@ -653,7 +653,7 @@ def test_a_worker_that_fails_raises_its_error_here_and_cancel_stops_the_others(t
             raise RuntimeError("the renderer ran out of memory")
         return seconds
 
-    assert start_in_workers(job, [(0.0, False), (0.01, False), (0.0, False)], 2).result() == [0.0, 0.01, 0.0]
+    assert start_in_workers(job, [(0.0, False), (0.01, False), (0.02, False)], 2).result() == [0.0, 0.01, 0.02]
     with pytest.raises(RuntimeError, match="ran out of memory"):
         start_in_workers(job, [(0.0, True), (0.0, False)], 2).result()
     assert not multiprocessing.active_children()

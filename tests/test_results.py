@@ -330,7 +330,7 @@ def test_a_new_format_is_one_registration(paper, tmp_path, monkeypatch):
 
     monkeypatch.setitem(gio.FORMATS, "npz", gio.Format("npz", (".npz",), write, read))
     back = SimulationResult.read(paper["gvc"].write(tmp_path / "gvc.npz"))
-    for field in ARRAYS[:10]:
+    for field in ARRAYS:
         assert_same_bits(getattr(paper["gvc"], field), getattr(back, field))
     assert back.recorded.keys() == {n for n, r in paper["gvc"].recorded.items() if r.values.ndim <= 2}
     csv_back = SimulationResult.read(paper["classical"].write(tmp_path / "classical.csv"))

@@ -18,21 +18,30 @@ from gvc_pin.settings import SETTINGS, batch_keys
 from gvc_pin.study import parse, run_point
 from gvc_pin.study.runner import run_points
 
-from conftest import YASUKAWA
+from conftest import ROOT, YASUKAWA
 
 REL = 1e-9
 """A batched run against the same run alone differ by some 1e-13 (see tests/test_study.py)."""
 
 
-def _usage_options() -> set[str]:
-    """The long options gvc-sim's usage line shows (its own text, not the schema)."""
-    text = build_parser().format_usage()
-    return set(re.findall(r"\[(--[a-z][\w-]*)", text)) | set(re.findall(r"\| (--[a-z][\w-]*)", text))
+def _documented_options() -> set[str]:
+    """The long options of the option table in docs/cli.md (the user's reference, written by hand)."""
+    rows = [line.split(" | ")[0] for line in (ROOT / "docs" / "cli.md").read_text().splitlines()]
+    cells = [row for row in rows if row.startswith("| `")]
+    return {o for cell in cells for o in re.findall(r"(--[a-z][\w-]*)", cell)}
 
 
-def test_every_gvc_sim_option_is_in_the_schema_and_back():
-    long = {f for s in SETTINGS for f in s.flags if f.startswith("--") and s.name not in ("view_loops", "quiet")}
-    assert _usage_options() - {"--help", "--no-sampled"} == long
+def test_every_gvc_sim_option_is_documented_and_every_documented_one_exists():
+    import argparse
+
+    shown = {
+        o
+        for action in build_parser()._actions
+        if action.help != argparse.SUPPRESS
+        for o in action.option_strings
+        if o.startswith("--")
+    }
+    assert shown - {"--help"} == _documented_options()
     assert {s.key for s in SETTINGS if not s.flags} == {"offset", "payload_frame"}  # file keys alone
 
 
@@ -68,6 +77,8 @@ def test_each_face_spells_the_setting_its_way(tmp_path, capsys):
     assert row["status"] == "refused" and "'-1' must be a positive number" in row["message"]
     with pytest.raises(ValueError, match=r"^dt must be positive, got -1"):
         Scenario.from_dict({"start": [0.0], "goal": [1.0], "dt": -1})
+    with pytest.raises(ValueError, match=r"model_error must be a percentage in \[0, 100\), got 150"):
+        Scenario.from_dict({"start": [0.0], "goal": [1.0], "model_error": 150})  # as --model-error 150 is refused
     out = tmp_path / "run"
     assert gvc_sim([str(YASUKAWA), "--duration", "0.1", "--out", str(out), "--no-plots", "-q"]) == 0
     doc = json.loads((out / "summary.json").read_text())

@@ -5,7 +5,6 @@ Every tuning here is a few short trials of the paper's arm (0.3-0.6 s of simulat
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -196,15 +195,6 @@ def test_robust_objective_is_the_mean_over_the_same_draws(tmp_path):
             summary = json.loads((where / "summary.json").read_text())
             finals.append(summary["results"][row["controller"]]["metrics"]["e_final"])
         assert row["e_final"] == pytest.approx(np.mean(finals), rel=1e-9)
-
-
-def _started(what, ready, timeout=60.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if ready():
-            return
-        time.sleep(0.2)
-    raise TimeoutError(f"{what} did not start within {timeout} s")
 
 
 def test_dask_gives_the_trials_of_one_local_worker(single, tmp_path, dask_scheduler):

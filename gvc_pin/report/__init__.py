@@ -11,17 +11,8 @@
 from __future__ import annotations
 
 from .console import Progress, list_controllers, list_robots, list_trajectories, ordinal
-from .console import _describe as _describe  # gvc-sim's header (cli re-exports the private names too)
-from .console import _fmt as _fmt
-from .console import _origin as _origin
-from .console import _written as _written
 from .page import Report, metrics_table, report_html, write_report
 from .table import METRIC_ROWS, QUANTITIES, REPORT_TIMES, ROUNDING, best_of, format_table, summarize
-from .table import _cells as _cells
-from .table import _pad as _pad
-from .table import _ratio as _ratio
-from .table import _time as _time
-from .table import _width as _width
 
 __all__ = [
     "METRIC_ROWS",

@@ -13,7 +13,7 @@ from tqdm import tqdm
 from ..controllers import describe
 from ..results import human_size
 from ..robot import Robot, list_packaged_robots, list_stock_robots
-from ..scenario import Scenario
+from ..scenario import Scenario, _fmt
 from ..trajectories import describe as describe_trajectories
 from .table import _pad
 
@@ -120,10 +120,6 @@ def ordinal(n: int) -> str:
 
 def _origin(robot: Robot) -> str:
     return "example-robot-data" if robot.source == robot.name else robot.source
-
-
-def _fmt(value: float | tuple[float, ...]) -> str:
-    return f"{value:g}" if isinstance(value, int | float) else "(" + ", ".join(f"{x:g}" for x in value) + ")"
 
 
 def _written(paths: list[Path], out: Path, summary: Path) -> str:

@@ -9,8 +9,8 @@ import numpy as np
 
 from ..controllers import PAPER_CONTROLLERS
 from ..metrics import METRICS, SYMBOLS, metrics
+from ..result import SimulationResult
 from ..scenario import Scenario
-from ..simulate import SimulationResult
 
 REPORT_TIMES = (0.5, 1.0, 1.5, 2.0, 3.0)
 """The times (s) at which the table and summary.json give ‖θ̃‖, ‖θ̃̇‖ and K (and always the end of the run)."""

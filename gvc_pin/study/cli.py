@@ -8,8 +8,8 @@ import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
-from .. import __version__
 from ..args import OneLineParser, whole_number
+from ..version import __version__
 from .execute import CONNECT_TIMEOUT, SURVEY, check, default_workers, estimate, execute, resolution, survey
 from .spec import MAX_RUNS, StudyError, bounded, read
 

@@ -206,7 +206,7 @@ def _version(name: str) -> str:
     try:
         return metadata.version(name)
     except metadata.PackageNotFoundError:
-        from .. import __version__
+        from ..version import __version__
 
         return __version__
 

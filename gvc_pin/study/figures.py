@@ -360,18 +360,16 @@ def save_study_figures(
     out: str | Path,
     fmt: str = "png",
     ratio: tuple[str, str] | None = None,
-    workers: int | None = None,
 ) -> list[Path]:
-    """Write :func:`study_figures` to ``out/figures/NAME.fmt``, the metrics shared among up to
-    ``workers`` forked processes (default: one per usable core); returns the paths."""
-    from ..figure_workers import start_in_workers, usable_cores
+    """Write :func:`study_figures` to ``out/figures/NAME.fmt``, the metrics dealt out to one
+    forked process per usable core; returns the paths."""
+    from ..figure_workers import start_in_workers
 
     folder = Path(out) / "figures"
     folder.mkdir(parents=True, exist_ok=True)
     metrics = metric_columns(df)
-    n = max(1, min(len(metrics), usable_cores() if workers is None else workers))
-    groups = [(df, study, folder, fmt, ratio, metrics[i::n]) for i in range(n)]
-    done = {p for paths in start_in_workers(_save_metrics, groups, n).result() for p in paths}
+    groups = [(df, study, folder, fmt, ratio, [metric]) for metric in metrics]
+    done = {p for paths in start_in_workers(_save_metrics, groups).result() for p in paths}
     order = [folder / f"{name}.{fmt}" for name, _, _ in _planned(study, metrics)]
     return [p for p in order if p in done]
 

@@ -30,6 +30,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from difflib import get_close_matches
+from functools import cache
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -210,8 +211,10 @@ class Study:
     draws: int = 0
 
 
+@cache
 def run_settings() -> dict[str, Setting]:
-    """The settings a study may give, by CLI name (``kd``, ``lambda``, ``robot``, ``t-f``)."""
+    """The settings a study may give, by CLI name (``kd``, ``lambda``, ``robot``, ``t-f``); one
+    table, made once (a study looks its keys up for every run)."""
     return {s.key: s for s in SETTINGS if s.role == "run" and not s.hidden}
 
 

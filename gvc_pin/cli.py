@@ -34,7 +34,6 @@ from .robot import (
     Robot,
     RobotError,
     check_configuration,
-    check_input_file,
     joint_of_velocity,
     load_robot,
 )
@@ -122,11 +121,6 @@ def apply_scenario_file(args: argparse.Namespace, given: set[str]) -> None:
     if args.scenario is None:
         return
     path = args.scenario
-    if path.exists() and not path.is_dir():
-        try:
-            check_input_file(path, "TOML file of options")  # not a device or a FIFO, not huge
-        except ValueError as exc:
-            raise UsageError(f"--scenario {exc}") from None
     try:
         table = load_toml(path, "a TOML file of options", error_names=True)
     except ValueError as exc:

@@ -872,6 +872,10 @@ def load_toml(path: Path, what: str, error_names: bool = False) -> dict[str, Any
         import tomllib
     except ModuleNotFoundError:  # Python 3.10
         import tomli as tomllib
+    from .robot import check_input_file
+
+    if path.exists() and not path.is_dir():  # a missing file and a folder get the messages below
+        check_input_file(path, what.removeprefix("a ").removeprefix("an "))  # not a device or a FIFO, not huge
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:

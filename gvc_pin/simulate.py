@@ -110,12 +110,8 @@ def _check_torque_shape(controller: Controller, backend: Single, t0: float) -> N
     """A torque of one value per joint velocity, or a one-line ``ValueError`` naming the controller
     (a controller of one's own that returns the wrong shape would otherwise fail deep in numpy).
     Called only when the loop has failed: a run that works pays nothing for it."""
-    nv, ws, ref = controller.model.nv, controller.workspace(), backend.refs.at(0)[0]
-    if controller.state_size:
-        tau = controller.torque_and_rate(ws, t0, backend.q, backend.v, ref, backend.x)[0]
-    else:
-        tau = controller.torque(ws, t0, backend.q, backend.v, ref)
-    shape = np.shape(tau)
+    nv = controller.model.nv
+    shape = np.shape(controller.evaluate(t0, backend.q, backend.v, backend.x))
     if shape != (nv,):
         raise ValueError(
             f"controller {controller.name!r} returned a torque of shape {shape}, not ({nv},); "

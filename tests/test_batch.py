@@ -207,6 +207,24 @@ def test_conditions_equal_single_runs(yasukawa, name, ordering):
 
 
 @pytest.mark.parametrize(("name", "ordering"), LAWS)
+def test_continuous_runs_with_binding_torque_limits_equal_single_runs(yasukawa, name, ordering):
+    """The controller evaluated at every RK4 stage (control_every = 0, the paper's setting) with
+    per-run limits binding in the transient: the batch clips every stage's torque as the run
+    alone does (its clip is written separately, in the single run's stages)."""
+    conditions = [
+        Conditions(np.array([300.0, 180.0, 250.0]), 0.0, 0.0, 0, 0),
+        Conditions(None, 0.0, 0.0, 0, 0),
+        Conditions(np.array([200.0] * 3), 0.0, 0.0, 0, 0),
+    ]
+    scenarios = _scenarios(paper_scenario().with_(duration=1.0), name, ordering)[:3]
+    batch, alone = _batch_and_alone(yasukawa, scenarios, name, nominal(yasukawa.model), conditions)
+    _assert_same(batch, alone)
+    for i in (0, 2):
+        r = batch.results[i]
+        assert r.limited and np.all(np.abs(r.tau) <= conditions[i].torque_limit), i
+
+
+@pytest.mark.parametrize(("name", "ordering"), LAWS)
 def test_runs_of_different_plants_share_a_batch(yasukawa, name, ordering):
     """One scenario, four plants (nominal; two model-error draws, one with a payload; friction):
     the law is batched on the shared nominal model and each plant stepped by its own ABA. Every

@@ -331,3 +331,23 @@ def test_subprocess_warnings_only_gvc_sim_lines(tmp_path, case):
     lines = proc.stderr.splitlines()
     assert lines and all(line.startswith("gvc-sim: warning: ") for line in lines), lines
     assert proc.stdout == ""
+
+
+@pytest.mark.parametrize("command", ["gvc-study", "gvc-tune"])
+def test_a_fifo_as_a_study_or_tuning_file_is_refused_without_reading(tmp_path, capsys, command):
+    """As gvc-sim's --scenario: the file is looked at before it is opened (reading a FIFO waits forever)."""
+    import os
+
+    from gvc_pin.study.cli import main as gvc_study
+    from gvc_pin.tune.cli import main as gvc_tune
+
+    fifo = tmp_path / "pipe.toml"
+    os.mkfifo(fifo)
+    main = gvc_study if command == "gvc-study" else gvc_tune
+    try:
+        code = main([str(fifo), "--out", str(tmp_path / "out")])
+    except SystemExit as exc:
+        code = exc.code
+    assert code == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert f"{fifo}: is not a regular file" in line, line

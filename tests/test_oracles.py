@@ -79,9 +79,9 @@ def test_sensor_noise_reaches_the_law_and_never_the_plant(yasukawa, batched):
     step of the exact plant from the row before with its recorded torque held (computed here), and
     the torque is not the law at the true state (the noise did reach the controller).
 
-    Mutation caught: the noise added to the plant's state instead of the state read, in
-    simulate.py (``q, v = noise.read(q, v)`` before the law, so the plant integrates from the
-    noisy state) and in batch.py (``q, v = self._read(q, v)``); and the noise dropped (the law
+    Mutation caught (first written against the loops before engine/; the same faults there): the
+    noise added to the plant's state instead of the state read (engine/loop.py's held step
+    integrating from ``b.read(q, v)``, single and batched alike); and the noise dropped (the law
     reading the true state)."""
     model, sc = yasukawa.model, paper_scenario()
     q0, v0 = sc.initial_state(model)
@@ -147,7 +147,7 @@ def test_a_batched_law_on_a_damped_model_is_the_law_by_hand_and_the_run_alone(ya
     scale), and every run equals the same run alone.
 
     Mutation caught: the batched laws' damping term dropped (``BatchedLaw.compensated`` returning
-    τ unchanged), and the batched plant taken as undamped (``batch._direct`` returning True)."""
+    τ unchanged), and the batched plant taken as undamped (``engine.backends.direct`` returning True)."""
     model = _damped(yasukawa.model)
     sc = paper_scenario().with_(duration=0.25)
     gains = [(9.0, 12.0, 0.2), (5.0, 8.0, -0.1), (15.0, 14.0, 0.3)]
@@ -177,8 +177,8 @@ def test_a_damped_plant_feels_the_torque_less_d_times_the_velocity(yasukawa, bat
     """Held torques on the damped arm, every step recorded: each row is one RK4 step of
     ABA(θ, θ̇, τ − D θ̇) computed here from the row before.
 
-    Mutation caught: the plant's damping dropped in the batched loop (``batch._direct`` returning
-    True) or in the single one (``Plant.joint_torque`` returning τ)."""
+    Mutation caught: the plant's damping dropped in the batched loop (``engine.backends.direct``
+    returning True) or in the single one (``Plant.joint_torque`` returning τ)."""
     model = _damped(yasukawa.model)
     sc = paper_scenario()
     q0, _ = sc.initial_state(model)
@@ -260,6 +260,30 @@ def test_the_adaptive_laws_count_the_armature_as_known_inertia(yasukawa, name):
     np.testing.assert_allclose(res["adaptive"].q, res["classical"].q, rtol=0, atol=1e-12)
 
 
+def test_a_held_adaptive_law_holds_its_estimate_rate_over_the_control_period(yasukawa):
+    """A sampled controller (the law every second 1 ms RK4 step, zero-order hold) holds its torque
+    and its estimate's rate â̇ = Γ Yᵀ s over the period: every recorded â[k+1] is â[k] + h â̇_m,
+    projected, where â̇_m is the law's rate, computed here, at the period's start m (k rounded
+    down to even), and the command is the law at m.
+
+    Mutation caught: the held estimate advanced by half its step (``x + 0.5 * (tn - tk) * xd``
+    in engine/loop.py's held step), which the rest of the suite let through."""
+    model, sc = yasukawa.model, paper_scenario()
+    ctrl = make_controller("adaptive", model, sc.make_trajectory(), gamma=0.05)
+    q0, v0 = sc.initial_state(model)
+    r = simulate(model, ctrl, q0, v0, 0.1, 0.001, conditions=Conditions(control_every=2))  # 500 Hz: stable
+    assert r.success
+    a_hat = r.recorded["a_hat"].values
+    assert np.abs(a_hat[-1] - a_hat[0]).max() > 1e-4  # the estimate moves
+    ws = ctrl.workspace()
+    for k in range(len(r.t) - 1):
+        m = k - k % 2
+        tau_m, rate_m = ctrl.torque_and_rate(ws, r.t[m], r.q[m], r.v[m], ctrl.trajectory(r.t[m]), a_hat[m])
+        np.testing.assert_allclose(r.tau_cmd[k], tau_m, rtol=0, atol=1e-9)
+        expected = ctrl.project(a_hat[k] + (r.t[k + 1] - r.t[k]) * rate_m)
+        np.testing.assert_allclose(a_hat[k + 1], expected, rtol=1e-12, atol=1e-15, err_msg=f"step {k}")
+
+
 def test_adaptive_under_torque_limits_in_continuous_mode(yasukawa):
     """The adaptive law, continuous (the law at every RK4 stage), with torque limits that bind:
     the applied torque never exceeds them and is the command clipped; the recorded command is the
@@ -269,7 +293,7 @@ def test_adaptive_under_torque_limits_in_continuous_mode(yasukawa):
     projected after the step.
 
     Mutation caught: the clipping left out of the later RK4 stages of a stateful continuous run
-    (``accel(model, data, q2, v2, c2)`` instead of ``act(c2)`` in simulate.py), and the
+    (the single run's stage in engine/backends.py taking the command unclipped), and the
     estimate advanced by its first stage's rate alone (Euler, ``x + h * x1``)."""
     model, sc = yasukawa.model, paper_scenario()
     limit = np.array([250.0, 250.0, 90.0])

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from functools import partial
-from itertools import cycle
 
 import numpy as np
 import pinocchio as pin
@@ -133,7 +132,7 @@ class Batched:
         self.failure: list[SimulationDiverged | None] = [None] * B
         self.failed: dict[int, str] = {}
         self.first: set[int] = set()
-        self.runs: list | None = None  # (model, data, joint torque) of each run's own plant
+        self.runs: list | None = None  # the θ̈ of each run's own plant (plant_accel)
         self.refs = References([c.trajectory for c in controllers], t)
         self.integrate = _batched_integrate(self.model)
         self.actuator = Actuator([c.torque_limit for c in conditions], self.model.nv, single=False)
@@ -169,11 +168,10 @@ class Batched:
     def _shared_accel(self):
         """One plant for every run: every live run's θ̈ in one ``abaInParallel`` call."""
         plant, threads = self.plants[0], self.law_b.num_threads
-        pool, aba, is_direct = pin.ModelPool(plant.model, threads), pin.abaInParallel, direct(plant)
-        out, count = _stage_buffers(len(self.controllers), plant.model.nv)
+        pool, aba, is_direct, nv = pin.ModelPool(plant.model, threads), pin.abaInParallel, direct(plant), plant.model.nv
 
         def accel(q, v, tau):
-            a = out[next(count)][: len(q)]
+            a = np.empty((len(q), nv))  # its own array: an integrator may hold any number of stages
             tau = tau if is_direct else plant.joint_torque(v, tau)
             aba(threads, pool, q.T, v.T, np.ascontiguousarray(tau).T, a.T)
             return a
@@ -181,23 +179,16 @@ class Batched:
         return accel
 
     def _per_run_accel(self):
-        """A plant per run: each live run's θ̈ = ABA of its own plant, as the single run calls it,
-        written into a stage buffer (no array built per stage)."""
-        aba, is_direct = pin.aba, all(direct(p) for p in self.plants)
-        self.runs = self.live_runs = [(p.model, p.model.createData(), p.joint_torque) for p in self.plants]
-        out, count = _stage_buffers(len(self.controllers), self.model.nv)
+        """A plant per run: each live run's θ̈ by its own plant (:func:`plant_accel`), as the
+        single run computes it."""
+        self.runs = self.live_runs = [plant_accel(p) for p in self.plants]
+        nv = self.model.nv
 
         def accel(q, v, tau):
-            a = out[next(count)]
-            if is_direct:
-                for j, (model, data, _), qj, vj, tj in zip(range(len(q)), self.live_runs, q, v, tau, strict=True):
-                    a[j] = aba(model, data, qj, vj, tj)
-            else:
-                for j, (model, data, joint_torque), qj, vj, tj in zip(
-                    range(len(q)), self.live_runs, q, v, tau, strict=True
-                ):
-                    a[j] = aba(model, data, qj, vj, joint_torque(vj, tj))
-            return a[: len(q)]
+            a = np.empty((len(q), nv))
+            for j, (run_accel, qj, vj, tj) in enumerate(zip(self.live_runs, q, v, tau, strict=True)):
+                a[j] = run_accel(qj, vj, tj)
+            return a
 
         return accel
 
@@ -253,11 +244,6 @@ class Batched:
         for part in (self.law_b, self.refs, self.sensor, self.actuator):
             if part is not None:
                 part.select(self.live)
-
-
-def _stage_buffers(B: int, nv: int):
-    """Four [B, nv] arrays for θ̈ of the four RK4 stages, and the cycle of their indices."""
-    return np.empty((4, B, nv)), cycle(range(4))
 
 
 def _batched_integrate(model: pin.Model):

@@ -627,6 +627,9 @@ def bench_batched(
         "  made of: figures (per step with them minus --no-plots; < 0: the longer run hides more) [µs]": (
             per_step - bare_step
         ),
+        f"the figures' share of the {short:g} s run / one naive run (issue 22's 1 s: {1 / naive_run_s:.3g})": (
+            whole_command[f"the figures' share of the {short:g} s run [s]"] / naive_run_s
+        ),
     }
     return {
         floor_title: {"naive run, both laws (minimal_loop.py, median of 4) [s]": naive_run_s},

@@ -3,12 +3,12 @@
 matplotlib takes about a second to import and its first text costs more than the next, so a
 run's figures are not drawn by the process that simulates it. :func:`prestart` forks one
 process as soon as a command knows it will draw figures: it imports :mod:`gvc_pin.plots`,
-typesets a rehearsal label (:func:`gvc_pin.plots.rehearse`) and makes blank figures
-(:func:`gvc_pin.plots.blank`: panels and ticks, a quarter of a figure's cost) until the results
-come, while the robot is loaded and the run simulated, on a core the simulation leaves idle.
-:func:`start_figures` hands it the results (pickled through a pipe); it forks one worker per
-figure from its warmed state, each with its blank, and the system shares the cores among them
-while the caller writes its other files.
+typesets a rehearsal label (:func:`gvc_pin.plots.rehearse`) and makes one blank figure
+(:func:`gvc_pin.plots.blank`: panels and ticks, a quarter of a figure's cost) while the robot is
+loaded and the run simulated, on a core the simulation leaves idle. :func:`start_figures` hands
+it the results (pickled through a pipe); it forks one worker per figure from its warmed state,
+and every worker draws its figure into its own copy of that one blank (a fork copies it for
+free), while the system shares the cores among them and the caller writes its other files.
 
 This module imports no matplotlib: the command's own process never does.
 """
@@ -25,10 +25,7 @@ from multiprocessing.process import BaseProcess
 from pathlib import Path
 from typing import Any
 
-from .figureset import FIGURE_NAMES, figure_names
-
-MAX_BLANKS = len(FIGURE_NAMES)
-"""Blank figures the process of :func:`prestart` makes at most while it waits: one for every figure a run can have."""
+from .figureset import figure_names
 
 
 class Pending:
@@ -211,18 +208,17 @@ def discard() -> None:
 
 
 def _serve(conn: Connection, parent_end: Connection) -> None:
-    """The body of :class:`FigureServer`: rehearse, make blank figures until the job comes, draw
+    """The body of :class:`FigureServer`: rehearse, make the blank figure, wait for the job, draw
     it, answer (the parent's end of the pipe is closed here, so a parent that dies is seen as
     the end)."""
     parent_end.close()
-    blanks: list = []
+    blank = None
     try:
         try:
             from . import plots
 
             plots.rehearse()
-            while len(blanks) < MAX_BLANKS and not conn.poll():
-                blanks.append(plots.blank())
+            blank = plots.blank()  # one for all: each worker forked from here draws into its own copy
         except Exception:
             pass
         try:
@@ -233,7 +229,7 @@ def _serve(conn: Connection, parent_end: Connection) -> None:
             return
         results, out, fmt, kw = job
         try:
-            pending = start_figures(results, out, fmt, prestarted=False, blanks=blanks, **kw)
+            pending = start_figures(results, out, fmt, prestarted=False, blank=blank, **kw)
             reply: Any = pending._pending.result()
         except Exception as exc:
             reply = exc
@@ -247,16 +243,17 @@ def start_figures(
     out_dir: str | Path,
     fmt: str = "png",
     prestarted: bool = True,
-    blanks: Sequence[Any] = (),
+    blank: Any = None,
     **kw: Any,
 ) -> PendingFigures:
     """Start :func:`gvc_pin.plots.save_figures` in worker processes, so the figures are drawn
     while the caller writes its other files, and on two cores in about half the time. The
     process of :func:`prestart`, when there is one (and ``prestarted``), draws them: it forks
     the workers from its warmed state. Otherwise this process forks them. A process that has
-    imported matplotlib forks one worker per figure (the system balances them over the cores),
-    each figure drawn into one of ``blanks`` while they last; one that has not forks one per
-    core (each imports it)."""
+    imported matplotlib forks one worker per figure (the system balances them over the cores);
+    one that has not forks one per core (each imports it). ``blank``, a figure of
+    :func:`gvc_pin.plots.blank`, is drawn into by every worker that draws one figure (each
+    inherits its own copy of it), else by the first figure only."""
     names = figure_names(results)
     out = Path(out_dir)
     order = [out / f"{name}.{fmt}" for name in names]
@@ -265,7 +262,9 @@ def start_figures(
         server.submit((dict(results), out, fmt, kw))
         return PendingFigures(server, order)
     workers = len(names) if "gvc_pin.plots" in sys.modules else usable_cores()
-    groups = [(results, out, fmt, name, kw, blanks[i : i + 1]) for i, name in enumerate(names)]
+    one_each = can_fork() and workers >= len(names) > 1  # every figure in a forked worker of its own
+    given = () if blank is None else (blank,)
+    groups = [(results, out, fmt, name, kw, given if one_each or i == 0 else ()) for i, name in enumerate(names)]
     return PendingFigures(start_in_workers(_save_one, groups, workers), order)
 
 
@@ -279,7 +278,6 @@ def _save_one(
 
 
 __all__ = [
-    "MAX_BLANKS",
     "FigureServer",
     "Pending",
     "PendingFigures",

@@ -57,6 +57,7 @@ from matplotlib.figure import Figure
 from matplotlib.layout_engine import ConstrainedLayoutEngine
 from matplotlib.lines import Line2D
 from matplotlib.ticker import AutoLocator, FuncFormatter, MaxNLocator, NullLocator
+from matplotlib.transforms import Bbox
 
 from .controllers import PAPER_CONTROLLERS, style
 from .figureset import figure_names
@@ -217,8 +218,9 @@ def blank() -> Figure:
     """An empty figure as every figure of this module starts: :data:`FIGSIZE` at :data:`DPI`,
     an Agg canvas and its renderer, a 2x2 grid of panels, each axis with :data:`BLANK_TICKS`
     major ticks already made. ``figure2(..., fig=blank())`` draws exactly what ``figure2(...)``
-    draws; a process that waits for results makes its blanks beforehand (ticks and panels are
-    a quarter of a figure's cost; :mod:`gvc_pin.figure_workers`)."""
+    draws; a process that waits for results makes one beforehand (ticks and panels are a
+    quarter of a figure's cost), and each worker it forks draws into its own copy
+    (:mod:`gvc_pin.figure_workers`)."""
     layout = ConstrainedLayoutEngine(w_pad=0.04, h_pad=0.04, wspace=0.02, hspace=0.04)
     fig = Figure(figsize=FIGSIZE, dpi=DPI, layout=layout)
     FigureCanvasAgg(fig).get_renderer()
@@ -794,10 +796,15 @@ def place(fig: Figure) -> bool:
     renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]  # an Agg canvas (_new_figure)
     width, height, pad = fig.bbox.width, fig.bbox.height, PAD * fig.dpi
     left, right, top, bottom = np.zeros(ncols), np.zeros(ncols), np.zeros(nrows), np.zeros(nrows)
+    held = [ax for ax in fig.axes if _hold_title(ax)]
+    lift: dict[Axes, float] = {}
     for ax, (r, c) in zip(fig.axes, at, strict=True):
         box, outer = ax.get_window_extent(renderer), ax.get_tightbbox(renderer, bbox_extra_artists=_unclipped(ax))
         if outer is None:
             continue
+        lift[ax] = _title_lift(ax, renderer) if ax in held else 0.0
+        if lift[ax]:
+            outer = Bbox.union([outer, ax.title.get_window_extent(renderer).translated(0.0, lift[ax])])
         left[c], right[c] = max(left[c], box.x0 - outer.x0), max(right[c], outer.x1 - box.x1)
         top[r], bottom[r] = max(top[r], outer.y1 - box.y1), max(bottom[r], box.y0 - outer.y0)
     title = next((t for t in fig.texts if fig.get_suptitle() and t.get_text() == fig.get_suptitle()), None)
@@ -815,7 +822,8 @@ def place(fig: Figure) -> bool:
     _drop_layout_engine(fig)
     for ax, (r, c) in zip(fig.axes, at, strict=True):
         ax.set_position((x0[c] / width, (y1[r] - h) / height, w / width, h / height))
-        _keep_title(ax)
+        if lift.get(ax):
+            ax.title.set_y(1.0 + lift[ax] / h)
     return True
 
 
@@ -832,13 +840,46 @@ def _unclipped(ax: Axes) -> list:
     return [a for a in ax.get_default_bbox_extra_artists() if not clipped(a)]
 
 
-def _keep_title(ax: Axes) -> None:
-    """Keep the title where it was measured (:func:`place`): the draw does not place it again, a
-    second measurement of the y axis. Only a title at the top of its panel, where nothing
-    above the panel (an offset text, top ticks) moved it; the panels keep their sizes, so it
-    stays there."""
-    if ax.title.get_position()[1] == 1.0 and getattr(ax, "_autotitlepos", None):
-        ax._autotitlepos = False  # type: ignore[attr-defined]  # what set_title(y=...) sets, without resetting the title's style
+def _hold_title(ax: Axes) -> bool:
+    """Keep the title of a panel at the panel's top while :func:`place` measures it, and place it
+    afterwards (:func:`_lift_title`): matplotlib's own placement measures the y axis a second
+    time (for its offset text) in every measurement and draw, an eighth of a figure's cost.
+    Only a title matplotlib places (not one given a ``y``) of a panel with nothing above it (no
+    top ticks or label, no twin or child panels); panels keep their sizes afterwards, so it
+    stays where :func:`_lift_title` puts it."""
+    top = ax.xaxis.get_ticks_position() in ("top", "unknown") or ax.xaxis.get_label_position() == "top"
+    alone = not ax.child_axes and ax._twinned_axes.get_siblings(ax) == [ax]  # type: ignore[attr-defined]
+    side_titles = ax._left_title.get_text() or ax._right_title.get_text()  # type: ignore[attr-defined]
+    if top or not alone or side_titles or not getattr(ax, "_autotitlepos", None):
+        return False
+    ax._autotitlepos = False  # type: ignore[attr-defined]  # what set_title(y=...) sets, without resetting the title's style
+    ax.title.set_y(1.0)
+    return True
+
+
+def _title_lift(ax: Axes, renderer) -> float:
+    """Pixels that matplotlib raises a held title (:func:`_hold_title`) above the top of its
+    panel (``Axes._update_title_position``, done here once from the y axis just measured): clear
+    of the axis's offset text (e.g. "1e-5") where the two would overlap, else 0. The title and
+    the offset text sit a fixed number of points above the panel, so the lift in pixels holds
+    for the panel's final size; the title is left at the top (y = 1)."""
+    title, offset = ax.title, ax.yaxis.offsetText
+    if not title.get_text() or not offset.get_text():
+        return 0.0
+    bb, box = offset.get_tightbbox(renderer), title.get_tightbbox(renderer)
+    if bb is None or box is None or Bbox.intersection(box, bb) is None:
+        return 0.0
+    top = bb.ymax
+    if title.get_window_extent(renderer).ymin >= top:
+        return 0.0
+    x = title.get_position()[0]
+    title.set_position((x, ax.transAxes.inverted().transform((0, top))[1]))
+    if title.get_window_extent(renderer).ymin < top:  # as matplotlib: once more, from where it landed
+        y = ax.transAxes.inverted().transform((0.0, 2 * top - title.get_window_extent(renderer).ymin))[1]
+        title.set_position((x, y))
+    lifted = (title.get_position()[1] - 1.0) * ax.bbox.height
+    title.set_position((x, 1.0))
+    return float(lifted)
 
 
 def _drop_layout_engine(fig: Figure) -> None:

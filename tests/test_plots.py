@@ -613,6 +613,35 @@ def test_a_figure_drawn_into_a_blank_is_the_figure_drawn_from_nothing(paper, tmp
         assert a.read_bytes() == b.read_bytes(), a.name
 
 
+def test_place_puts_each_title_where_matplotlib_puts_it_above_an_offset_text():
+    """plots.place places the titles itself (matplotlib measures the y axis again for it): at
+    the panel's top, or lifted above the y axis's offset text ("1e-5") it would overlap,
+    exactly where matplotlib's own placement puts them when asked again after the layout."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=plots.FIGSIZE, dpi=plots.DPI)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(2, 2).ravel()
+    t = np.linspace(0.0, 1.0, 50)
+    for k, ax in enumerate(axes):
+        ax.plot(t, 1.0 + 1e-5 * t if k % 2 else t)  # odd panels: an offset text at the top left
+        ax.set_title("a long title of a panel that reaches over its whole width, as the figures' titles do")
+    assert plots.place(fig)
+    fig.canvas.draw()
+    placed = [ax.title.get_position()[1] for ax in axes]
+    renderer = fig.canvas.get_renderer()
+    assert [bool(ax.yaxis.offsetText.get_text()) for ax in axes] == [False, True, False, True]
+    for ax in axes:
+        ax._autotitlepos = True
+        ax._update_title_position(renderer)  # matplotlib's own placement, from the laid-out figure
+    assert [ax.title.get_position()[1] for ax in axes] == pytest.approx(placed, abs=1e-9)
+    assert placed[0] == placed[2] == 1.0 and placed[1] > 1.0 and placed[3] > 1.0
+    for ax in axes[1::2]:  # lifted clear of the offset text, and the layout kept room for it
+        assert ax.title.get_window_extent(renderer).y0 >= ax.yaxis.offsetText.get_window_extent(renderer).y1 - 1e-6
+        assert ax.title.get_window_extent(renderer).y1 <= fig.bbox.y1
+
+
 def test_a_figure_is_drawn_only_into_an_empty_figure(paper):
     used = plots.figure2(paper[1]["gvc"], paper[1]["classical"], t_f=1.0)
     with pytest.raises(ValueError, match=r"empty figure of plots\.blank"):
@@ -621,12 +650,13 @@ def test_a_figure_is_drawn_only_into_an_empty_figure(paper):
 
 def test_figures_drawn_by_forked_workers_are_those_drawn_here(paper, tmp_path):
     """start_figures forks one worker per figure (nothing pickled: each inherits the results and
-    its blank); what they write is byte for byte what this process writes."""
+    its own copy of the one blank); what they write is byte for byte what this process writes
+    into new figures."""
     from gvc_pin.figure_workers import can_fork, start_figures
 
     results = paper[1]
     names = plots.figure_names(results)
-    pending = start_figures(results, tmp_path / "w", prestarted=False, blanks=[plots.blank()], t_f=1.0)
+    pending = start_figures(results, tmp_path / "w", prestarted=False, blank=plots.blank(), t_f=1.0)
     written = pending.result()
     here = plots.save_figures(results, tmp_path / "here", t_f=1.0)
     assert [p.name for p in written] == [p.name for p in here] == [f"{n}.png" for n in names]

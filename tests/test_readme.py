@@ -86,3 +86,19 @@ def test_api_example_results(tmp_path, monkeypatch):
     assert all(r.params["torque_limit"] == [300.0] * 3 for r in namespace["noisy"].values())
     assert (tmp_path / "gvc.csv").is_file()
     assert namespace["res"].yinv_norm.min() > 1
+
+
+@pytest.mark.parametrize("page", PAGES, ids=[p.name for p in PAGES])
+def test_every_code_block_of_a_page_closes_on_a_line_of_its_own(page):
+    """A closing fence with text after it does not close the block: Markdown renders the rest of
+    the page as code (and the examples after it go untested)."""
+    inside, opened = False, 0
+    for number, line in enumerate(page.read_text().splitlines(), start=1):
+        if not line.lstrip().startswith("```"):
+            continue
+        if inside:
+            assert line.strip() == "```", f"{page.name}:{number}: a closing fence with text after it: {line!r}"
+        else:
+            opened = number
+        inside = not inside
+    assert not inside, f"{page.name}:{opened}: a code block that never closes"

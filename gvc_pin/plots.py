@@ -209,6 +209,25 @@ def _title(what: str, label: str | None, conditions: str | None) -> str:
     return "\n".join(lines).replace("\u00a0", " ")  # no-break spaces only while wrapping
 
 
+_ACCENTS = {"\u0302": r"\hat", "\u0303": r"\tilde", "\u0307": r"\dot", "\u0308": r"\ddot"}
+_ACCENTED = re.compile("(\\w)([\u0302\u0303\u0307\u0308]+)")
+
+
+def math_label(text: str) -> str:
+    """``text`` for a figure: every letter with combining accents (θ̃, θ̃̇, τ̇, in the order they
+    are written) as mathtext, ``$\\dot{\\tilde{θ}}$``, and the rest as it is. The metrics' symbols
+    are written in Unicode for the terminal and the report; matplotlib (below 3.11) draws a
+    combining accent beside its letter, not over it, so a plain θ̃ would read as θ."""
+
+    def accented(m: re.Match) -> str:
+        out = m.group(1)
+        for mark in m.group(2):
+            out = f"{_ACCENTS[mark]}{{{out}}}"
+        return f"${out}$"
+
+    return _ACCENTED.sub(accented, text)
+
+
 BLANK_TICKS = 10
 """Major ticks :func:`blank` makes on each axis (a linear axis has at most 7 with :func:`_finish`'s
 locator, a log axis up to 10)."""
@@ -933,6 +952,7 @@ __all__ = [
     "figures",
     "infer_t_f",
     "joint_colors",
+    "math_label",
     "place",
     "rehearse",
     "save_figures",

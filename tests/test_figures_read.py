@@ -69,8 +69,27 @@ def test_heatmap_axes_carry_symbols_and_units_and_nqv_its_rate():
     for title, ax in by_title.items():
         assert ax.get_xlabel() == "Λ [1/s]"
         assert ax.get_ylabel() == ("$K_D$ [1/s]" if title == "NQV" else "$K_D$ [N m s/rad]")
-    (bar,) = [ax for ax in fig.axes if ax.get_ylabel() == "‖θ̃(T)‖ [rad]"]  # one colourbar, the metric's symbol
+    (bar,) = [ax for ax in fig.axes if ax.get_ylabel() == r"‖$\tilde{θ}$(T)‖ [rad]"]  # one colourbar: the symbol
     assert not bar.images
+
+
+def test_no_study_figure_draws_a_combining_accent_outside_mathtext():
+    """The metrics' symbols carry combining accents (θ̃, τ̇); matplotlib draws one beside its
+    letter, so a figure writes them as mathtext (plots.math_label): every text of every kind of
+    study figure, titles, axis and colourbar labels, legends and ticks."""
+    import re
+
+    from matplotlib.text import Text
+
+    from gvc_pin.metrics import METRICS
+
+    df = grid_table([1, 9, 81], [3, 12], controllers=("classical", "gvc", "nqv"))
+    figures = [heatmaps(df, "e_final", "lambda", "kd", ("classical", "gvc")), by_axis(df, "e_final", "kd")]
+    figures += [distributions(df, metric) for metric in METRICS if metric in df.columns]
+    texts = [t.get_text() for fig in figures for t in fig.findobj(Text)]
+    assert any("θ" in text for text in texts)  # the symbols are there, as mathtext
+    outside = [re.sub(r"\$[^$]*\$", "", text) for text in texts]
+    assert not [t for t in outside if re.search("[\u0300-\u036f]", t)]
 
 
 def test_a_rate_and_a_torque_gain_share_no_axis():

@@ -26,7 +26,7 @@ from matplotlib.ticker import FuncFormatter, NullLocator
 
 from ..controllers import PAPER_CONTROLLERS, style
 from ..metrics import METRICS, SYMBOLS
-from ..plots import power_of_ten
+from ..plots import math_label, power_of_ten
 from .spec import Study
 
 DPI = 120
@@ -77,10 +77,10 @@ def metric_columns(df: pd.DataFrame) -> list[str]:
 
 
 def _label(metric: str) -> str:
-    """A metric's symbol and unit, e.g. ‖θ̃(T)‖ [rad]."""
+    """A metric's symbol and unit as a figure draws them, e.g. ‖θ̃(T)‖ [rad] (:func:`gvc_pin.plots.math_label`)."""
     unit = METRICS.get(metric, ("", metric))[0]
     symbol = SYMBOLS.get(metric, metric)
-    return f"{symbol} [{unit}]" if unit and unit != "-" else symbol
+    return math_label(f"{symbol} [{unit}]" if unit and unit != "-" else symbol)
 
 
 def kd_unit(controller: str) -> str:
@@ -277,7 +277,7 @@ def heatmaps(df: pd.DataFrame, metric: str, x: str, y: str, ratio: tuple[str, st
         image = _panel(axes[-1], r, title, centred, cmap="coolwarm", controller=ratio[0], why=why)
         fig.colorbar(image, cax=fig.add_axes(ratio_bar), label="ratio (1: equal)")
     _hatch_legend(fig, axes)
-    fig.suptitle(METRICS.get(metric, ("", metric))[1], y=1 - 0.12 / size[1], va="top")
+    fig.suptitle(math_label(METRICS.get(metric, ("", metric))[1]), y=1 - 0.12 / size[1], va="top")
     return fig
 
 
@@ -298,7 +298,7 @@ def distributions(df: pd.DataFrame, metric: str) -> Figure:
     ax.set_ylabel(_label(metric))
     ok = df[df[metric].notna()]
     runs = ok["run"].nunique() if "run" in ok.columns else max((len(d) for d in data), default=0)
-    ax.set_title(f"{METRICS.get(metric, ('', metric))[1]} ({runs} runs, {len(names)} controllers)")
+    ax.set_title(math_label(f"{METRICS.get(metric, ('', metric))[1]} ({runs} runs, {len(names)} controllers)"))
     return fig
 
 

@@ -835,6 +835,8 @@ def place(fig: Figure) -> bool:
     w = (width - 2 * pad - left.sum() - right.sum() - gap * (ncols - 1)) / ncols
     h = (height - head - pad - top.sum() - bottom.sum() - gap * (nrows - 1)) / nrows
     if w < 0.2 * width / ncols or h < 0.2 * height / nrows:
+        for ax in held:  # left to the layout engine: matplotlib places the titles again
+            ax._autotitlepos = True  # type: ignore[attr-defined]
         return False
     x0 = pad + np.concatenate([[0.0], np.cumsum(left + w + right + gap)[:-1]]) + left
     y1 = height - head - np.concatenate([[0.0], np.cumsum(top + h + bottom + gap)[:-1]]) - top
@@ -861,11 +863,11 @@ def _unclipped(ax: Axes) -> list:
 
 def _hold_title(ax: Axes) -> bool:
     """Keep the title of a panel at the panel's top while :func:`place` measures it, and place it
-    afterwards (:func:`_lift_title`): matplotlib's own placement measures the y axis a second
+    afterwards (:func:`_title_lift`): matplotlib's own placement measures the y axis a second
     time (for its offset text) in every measurement and draw, an eighth of a figure's cost.
     Only a title matplotlib places (not one given a ``y``) of a panel with nothing above it (no
     top ticks or label, no twin or child panels); panels keep their sizes afterwards, so it
-    stays where :func:`_lift_title` puts it."""
+    stays where :func:`_title_lift` puts it."""
     top = ax.xaxis.get_ticks_position() in ("top", "unknown") or ax.xaxis.get_label_position() == "top"
     alone = not ax.child_axes and ax._twinned_axes.get_siblings(ax) == [ax]  # type: ignore[attr-defined]
     side_titles = ax._left_title.get_text() or ax._right_title.get_text()  # type: ignore[attr-defined]

@@ -642,6 +642,25 @@ def test_place_puts_each_title_where_matplotlib_puts_it_above_an_offset_text():
         assert ax.title.get_window_extent(renderer).y1 <= fig.bbox.y1
 
 
+def test_a_grid_place_cannot_lay_out_leaves_its_titles_to_matplotlib():
+    """When the texts leave the panels no room, place changes nothing: the titles it held while
+    measuring are placed by matplotlib again (lifted above an offset text when drawn)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(2.0, 1.5), dpi=plots.DPI)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(2, 2).ravel()
+    for ax in axes:
+        ax.plot([0.0, 1.0], [1.0, 1.0 + 1e-5])
+        ax.set_title("a title far too long for so small a panel")
+        ax.set_ylabel("a label far too long for so small a panel as this one")
+    assert not plots.place(fig)
+    fig.canvas.draw()
+    assert all(ax.yaxis.offsetText.get_text() for ax in axes)
+    assert all(ax.title.get_position()[1] > 1.0 for ax in axes)  # matplotlib lifted them again
+
+
 def test_a_figure_is_drawn_only_into_an_empty_figure(paper):
     used = plots.figure2(paper[1]["gvc"], paper[1]["classical"], t_f=1.0)
     with pytest.raises(ValueError, match=r"empty figure of plots\.blank"):

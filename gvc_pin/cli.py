@@ -28,7 +28,7 @@ from .report import (  # noqa: F401 - best_of and ordinal: their home is gvc_pin
     ordinal,
     summarize,
 )
-from .report.console import _describe, _written
+from .report.console import describe_run, describe_written
 from .results import RunRecord, read_summary, write_results
 from .robot import (
     Robot,
@@ -320,7 +320,7 @@ def _main(argv: list[str]) -> int:
             return 0
         steps = len(time_grid(scenario.duration, scenario.dt, scenario.max_steps)) - 1
         if not args.quiet:
-            print(_describe(robot, scenario, steps, chosen), flush=True)
+            print(describe_run(robot, scenario, steps, chosen), flush=True)
             if steps * len(chosen) > 50_000:
                 seconds = estimate_seconds(robot, scenario, chosen)
                 if seconds > 120:
@@ -343,7 +343,7 @@ def _main(argv: list[str]) -> int:
         print()
         print(format_table(summary))
         print()
-        print(_written(written, args.out, args.out / "summary.json"))
+        print(describe_written(written, args.out, args.out / "summary.json"))
     if args.show:
         show(args.out, written)
     if args.view:
@@ -440,7 +440,7 @@ def write_run_report(tmp: Path, args, robot, scenario, summary: dict, files: lis
     repeat = f"gvc-sim --from {shlex.quote(str(args.out / 'summary.json'))}"
     report = Report(
         title=f"gvc-pin: {robot.name}, {', '.join(summary[n].get('label', n) for n in summary)}",
-        header=_describe(robot, scenario, steps, list(summary)),
+        header=describe_run(robot, scenario, steps, list(summary)),
         table=format_table(summary),
         command=f"{repeat}\n# the run itself:\n{doc.get('command', '')}",
         metrics={summary[n].get("label", n): summary[n]["metrics"] for n in summary},

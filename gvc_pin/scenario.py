@@ -308,16 +308,17 @@ class Scenario:
         if self.payload:
             parts.append(f"payload {self.payload:g} kg" + (f" at {self.payload_frame}" if self.payload_frame else ""))
         if self.has_friction():
-            parts.append(f"friction {_fmt(self.friction[0])} N m s/rad, {_fmt(self.friction[1])} N m")
+            viscous, coulomb = (format_numbers(f) for f in self.friction)
+            parts.append(f"friction {viscous} N m s/rad, {coulomb} N m")
         if self.torque_limit is not None:
             lim = self.torque_limit
-            parts.append("|τ| ≤ URDF effort" if isinstance(lim, str) else f"|τ| ≤ {_fmt(lim)} N m")  # str: "urdf"
+            parts.append("|τ| ≤ URDF effort" if isinstance(lim, str) else f"|τ| ≤ {format_numbers(lim)} N m")
         if any(self.noise):
             parts.append(f"noise {self.noise[0]:g} rad, {self.noise[1]:g} rad/s (seed {self.sensor_seed})")
         if self.control_rate:
             parts.append(f"control at {self.control_rate:g} Hz")
         if self.armature is not None:
-            parts.append(f"armature {_fmt(self.armature)} kg m^2")
+            parts.append(f"armature {format_numbers(self.armature)} kg m^2")
         return ", ".join(parts)
 
 
@@ -325,7 +326,7 @@ OPTIONAL_FIELDS = ("trajectory", "frame", "model_error_seed", "noise_seed")
 """Fields :meth:`Scenario.as_dict` leaves out when unset (summary.json files of older runs lack them)."""
 
 
-def _fmt(value: float | tuple[float, ...]) -> str:
+def format_numbers(value: float | tuple[float, ...]) -> str:
     """One number, or several in parentheses, as the run's header and conditions print them."""
     return f"{value:g}" if isinstance(value, int | float) else "(" + ", ".join(f"{x:g}" for x in value) + ")"
 

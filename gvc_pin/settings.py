@@ -25,6 +25,7 @@ from typing import Any, Literal
 
 from . import args as types
 from .gvc import ORDERINGS
+from .robot import check_input_file
 from .simulate import MAX_STEPS
 from .trajectories import inline_table, trajectory_table
 from .version import __version__
@@ -872,8 +873,6 @@ def load_toml(path: Path, what: str, error_names: bool = False) -> dict[str, Any
         import tomllib
     except ModuleNotFoundError:  # Python 3.10
         import tomli as tomllib
-    from .robot import check_input_file
-
     if path.exists() and not path.is_dir():  # a missing file and a folder get the messages below
         check_input_file(path, what.removeprefix("a ").removeprefix("an "))  # not a device or a FIFO, not huge
     try:

@@ -13,7 +13,7 @@ from tqdm import tqdm
 from ..controllers import describe
 from ..results import human_size
 from ..robot import Robot, list_packaged_robots, list_stock_robots
-from ..scenario import Scenario, _fmt
+from ..scenario import Scenario, format_numbers
 from ..trajectories import describe as describe_trajectories
 from .table import _pad
 
@@ -88,9 +88,10 @@ class Progress:
         self.bar.close()
 
 
-def _describe(robot: Robot, scenario: Scenario, steps: int, controllers: Sequence[str]) -> str:
-    kd = _fmt(scenario.kd) if scenario.kd is not None else "each law's default (9; nqv 3 1/s)"
-    gains = f"K_D = {kd}, Λ = {_fmt(scenario.lam)}"
+def describe_run(robot: Robot, scenario: Scenario, steps: int, controllers: Sequence[str]) -> str:
+    """gvc-sim's header: the robot, the motion, the gains, the conditions and the steps of a run."""
+    kd = format_numbers(scenario.kd) if scenario.kd is not None else "each law's default (9; nqv 3 1/s)"
+    gains = f"K_D = {kd}, Λ = {format_numbers(scenario.lam)}"
     every = scenario.control_every()
     if every == 0:
         mode = "controller at every RK4 stage"
@@ -105,7 +106,7 @@ def _describe(robot: Robot, scenario: Scenario, steps: int, controllers: Sequenc
     conditions = scenario.describe_conditions()
     return (
         f"{robot.name} ({_origin(robot)}): {robot.nv} joints; controllers {', '.join(controllers)}\n"
-        f"{scenario.describe_motion()}, start offset {_fmt(scenario.offset)} rad; {gains}\n"
+        f"{scenario.describe_motion()}, start offset {format_numbers(scenario.offset)} rad; {gains}\n"
         f"RK4, {steps} steps of {scenario.dt:g} s{why} ({mode}), GVC ordering {scenario.ordering}"
         + (f"; recording every {ordinal(record)} step" if record > 1 else "")
         + (f"\nconditions: {conditions}" if conditions else "")
@@ -122,7 +123,8 @@ def _origin(robot: Robot) -> str:
     return "example-robot-data" if robot.source == robot.name else robot.source
 
 
-def _written(paths: list[Path], out: Path, summary: Path) -> str:
+def describe_written(paths: list[Path], out: Path, summary: Path) -> str:
+    """The files a run wrote into ``out``, a line each with what it holds and its size."""
     lines = [f"wrote {out}/"]
     for p in paths:
         what = {

@@ -3,9 +3,10 @@
 matplotlib takes about a second to import and its first text costs more than the next, so a
 run's figures are not drawn by the process that simulates it. :func:`prestart` forks one
 process as soon as a command knows it will draw figures: it imports :mod:`gvc_pin.plots`,
-typesets a rehearsal label (:func:`gvc_pin.plots.rehearse`) and makes one blank figure
-(:func:`gvc_pin.plots.blank`: panels and ticks, a quarter of a figure's cost) while the robot is
-loaded and the run simulated, on a core the simulation leaves idle. :func:`start_figures` hands
+makes one blank figure (:func:`gvc_pin.plots.blank`: panels and ticks, a quarter of a figure's
+cost) and typesets the figures' titles and axis labels with its renderer
+(:func:`gvc_pin.plots.typeset_ahead`: their formulas are a sixth of a figure's cost) while the
+robot is loaded and the run simulated, on a core the simulation leaves idle. :func:`start_figures` hands
 it the results (pickled through a pipe); it forks one worker per figure from its warmed state,
 and every worker draws its figure into its own copy of that one blank (a fork copies it for
 free), while the system shares the cores among them and the caller writes its other files.
@@ -148,7 +149,7 @@ class PendingFigures:
 
 
 class FigureServer:
-    """One forked process that imports :mod:`gvc_pin.plots` and rehearses at once, then
+    """One forked process that imports :mod:`gvc_pin.plots` and prepares a blank at once, then
     waits for the results to draw (:func:`prestart`). Its answer is the list of the groups'
     paths, as :meth:`Pending.result` gives, or the exception a worker raised."""
 
@@ -208,7 +209,7 @@ def discard() -> None:
 
 
 def _serve(conn: Connection, parent_end: Connection) -> None:
-    """The body of :class:`FigureServer`: rehearse, make the blank figure, wait for the job, draw
+    """The body of :class:`FigureServer`: make the blank figure and typeset ahead, wait for the job, draw
     it, answer (the parent's end of the pipe is closed here, so a parent that dies is seen as
     the end)."""
     parent_end.close()
@@ -217,8 +218,8 @@ def _serve(conn: Connection, parent_end: Connection) -> None:
         try:
             from . import plots
 
-            plots.rehearse()
             blank = plots.blank()  # one for all: each worker forked from here draws into its own copy
+            plots.typeset_ahead(blank, stop=conn.poll)  # inherited with the blank, until the results come
         except Exception:
             pass
         try:

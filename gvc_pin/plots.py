@@ -44,18 +44,20 @@ from __future__ import annotations
 import math
 import re
 import textwrap
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
-from matplotlib import colormaps, rc_context
+from matplotlib import colormaps, rc_context, rcParams
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.cbook import is_math_text
 from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 from matplotlib.layout_engine import ConstrainedLayoutEngine
 from matplotlib.lines import Line2D
+from matplotlib.text import Text
 from matplotlib.ticker import AutoLocator, FuncFormatter, MaxNLocator, NullLocator
 from matplotlib.transforms import Bbox
 
@@ -81,6 +83,72 @@ MINOR_DECADES = 2.0
 """Log axes spanning more decades than this have no minor ticks (unlabelled there; a third of the drawing)."""
 DASHES = ("-", "--", "-.", ":")
 """Line styles of the controllers in the comparison, in run order: curves that coincide stay visible."""
+TITLE_SIZE = 11
+"""Points of a panel's title."""
+TIME_LABEL = "time t [s]"
+TF_MARK = r" $t_f$"
+"""The label of the t_f line in every time panel."""
+
+
+class Panel(NamedTuple):
+    """What one panel shows, as its title and axis labels say (mathtext between ``$``)."""
+
+    title: str
+    ylabel: str
+    xlabel: str = TIME_LABEL
+
+
+PANELS: dict[str, tuple[Panel, Panel, Panel, Panel]] = {
+    "figure2": (
+        Panel(
+            "(a) the desired motion: positions (solid) and velocities (dashed)",
+            r"$\theta_d$ [rad], $\dot\theta_d$ [rad/s]",
+        ),
+        Panel("(b) joint position errors, GVC", r"$\tilde\theta_k = \theta_{d,k} - \theta_k$ [rad]"),
+        Panel("(c) joint position errors, CL", r"$\tilde\theta_k = \theta_{d,k} - \theta_k$ [rad]"),
+        Panel(r"(d) joint position error norms $\|\tilde\theta\|$ (log scale)", r"$\|\tilde\theta\|$ [rad]"),
+    ),
+    "figure3": (
+        Panel(
+            r"(a) joint velocity error norms $\|\dot{\tilde\theta}\|$ (log scale)", r"$\|\dot{\tilde\theta}\|$ [rad/s]"
+        ),
+        Panel("(b) joint torques, {which}", r"$\tau_k$ [N m]"),
+        Panel(
+            r"(c) quasi-velocities $u_k$ (solid), joint velocities $\dot\theta_k$ (dotted), GVC",
+            r"$u_k$, $\dot\theta_k$ [rad/s]",
+        ),
+        Panel(r"(d) elements $N_k$ of $N = \Upsilon^T M \Upsilon$, GVC", r"$N_k$ [kg m$^2$]"),
+    ),
+    "figure4": (
+        Panel(r"(a) Euclidean norm $\|\Upsilon^{-1}\|_2$, GVC", r"$\|\Upsilon^{-1}\|_2$ [-]"),
+        Panel(
+            r"(b) phase curves: $u_k$ of GVC (solid), $v_k = \dot\theta_k$ of CL (dashed)",
+            r"$u_k$, $v_k$ [rad/s]",
+            r"joint position error $\tilde\theta_k$ [rad]",
+        ),
+        Panel(
+            r"(c) kinetic energy $\frac{1}{2}N_k u_k^2$ of each quasi-velocity and total $K$, GVC", "kinetic energy [J]"
+        ),
+        Panel("(d) kinetic energy of the manipulator (log scale)", "K [J]"),
+    ),
+    "comparison": (
+        Panel(r"(a) joint position error norms $\|\tilde\theta\|$ (log scale)", r"$\|\tilde\theta\|$ [rad]"),
+        Panel(
+            r"(b) joint velocity error norms $\|\dot{\tilde\theta}\|$ (log scale)", r"$\|\dot{\tilde\theta}\|$ [rad/s]"
+        ),
+        Panel("(c) kinetic energy of the manipulator (log scale)", "K [J]"),
+        Panel(r"(d) joint torque norm $\|\tau\|$", r"$\|\tau\|$ [N m]"),
+    ),
+    "taskspace": (
+        Panel("(a) from above", "y [m]", "x [m]"),
+        Panel("(b) from the side", "z [m]", "x [m]"),
+        Panel("(c) from the front", "z [m]", "y [m]"),
+        Panel(r"(d) task-space error $\|x_d - x\|$ (log scale)", r"$\|x_d - x\|$ [m]"),
+    ),
+}
+"""The panels (a)-(d) of each figure (:func:`gvc_pin.figureset.figure_names`), in order: the
+texts that do not depend on the run, so a process can typeset them before the results come
+(:func:`typeset_ahead`)."""
 
 
 # --- data ---------------------------------------------------------------------------------------
@@ -273,23 +341,27 @@ def _mark_t_f(ax: Axes, t_f: float | None) -> None:
     if t_f is None:
         return
     ax.axvline(t_f, **TF_STYLE, gid="t_f")
-    ax.text(t_f, 0.98, r" $t_f$", transform=ax.get_xaxis_transform(), va="top", ha="left", color="0.3")
+    ax.text(t_f, 0.98, TF_MARK, transform=ax.get_xaxis_transform(), va="top", ha="left", color="0.3")
 
 
-def _time_axes(ax: Axes, title: str, ylabel: str, t_f: float | None, log: bool = False) -> None:
+def _time_axes(ax: Axes, panel: Panel, t_f: float | None, log: bool = False) -> None:
     ax.set_gid("time")  # a panel over time: --t-range sets its x range (:func:`set_time_range`)
-    ax.set_title(title, fontsize=11)
-    ax.set_xlabel("time t [s]")
-    ax.set_ylabel(ylabel)
+    _texts(ax, panel)
     if log:
         ax.set_yscale("log")
     ax.grid(True, which="major", alpha=0.3)
     _mark_t_f(ax, t_f)
 
 
+def _texts(ax: Axes, panel: Panel) -> None:
+    ax.set_title(panel.title, fontsize=TITLE_SIZE)
+    ax.set_xlabel(panel.xlabel)
+    ax.set_ylabel(panel.ylabel)
+
+
 def _missing(ax: Axes, title: str, what: str) -> None:
     """An empty panel with a note saying which run it needs."""
-    ax.set_title(title, fontsize=11)
+    ax.set_title(title, fontsize=TITLE_SIZE)
     ax.text(0.5, 0.5, f"no {what} run\n(run gvc-sim with the paper's controllers)", transform=ax.transAxes)
     ax.texts[-1].set(ha="center", va="center", color="0.4", gid="missing")
     ax.set_xticks([])
@@ -432,34 +504,24 @@ def figure2(
         theta_d = cumulative_trapezoid(ref.v_des, ref.t, axis=0, initial=0.0)
         theta_label = r"\theta_{{d,{k}}} - \theta_{{d,{k}}}(0)"
 
-    _time_axes(
-        a,
-        "(a) the desired motion: positions (solid) and velocities (dashed)",
-        r"$\theta_d$ [rad], "
-        r"$\dot\theta_d$ [rad/s]",
-        t_f,
-    )
+    pa, pb, pc, pd = PANELS["figure2"]
+    _time_axes(a, pa, t_f)
     solid = _joint_series(a, ref.t, theta_d, theta_label)
     _joint_series(a, ref.t, ref.v_des, r"\dot\theta_{{d,{k}}}", {"linestyle": "--"})
     _legend(a, [*solid, _proxy(a, r"$\dot\theta_{d,k}$", linestyle="--")])
 
     if gvc is not None and classical is not None:
         b.sharey(c)  # before drawing: the shared autoscale holds both controllers' errors
-    for ax, r, name, what in (
-        (b, gvc, "(b) joint position errors, GVC", "GVC"),
-        (c, classical, "(c) joint position errors, CL", "classical"),
-    ):
+    for ax, r, panel, what in ((b, gvc, pb, "GVC"), (c, classical, pc, "classical")):
         if r is None:
-            _missing(ax, name, what)
+            _missing(ax, panel.title, what)
             continue
-        _time_axes(ax, name, r"$\tilde\theta_k = \theta_{d,k} - \theta_k$ [rad]", t_f)
+        _time_axes(ax, panel, t_f)
         _joint_series(ax, r.t, r.e, r"\tilde\theta_{{{k}}}")
         ax.axhline(0.0, color="0.6", linewidth=0.8, gid="zero")
         _legend(ax)
 
-    _time_axes(
-        d, r"(d) joint position error norms $\|\tilde\theta\|$ (log scale)", r"$\|\tilde\theta\|$ [rad]", t_f, log=True
-    )
+    _time_axes(d, pd, t_f, log=True)
     _both(d, gvc, classical, "e_norm", r"$\|\tilde\theta\|$", log=True)
     return _finish(fig)
 
@@ -483,17 +545,12 @@ def figure3(
     n = ref.tau.shape[1]
     colors = joint_colors(n)
 
-    _time_axes(
-        a,
-        r"(a) joint velocity error norms $\|\dot{\tilde\theta}\|$ (log scale)",
-        r"$\|\dot{\tilde\theta}\|$ [rad/s]",
-        t_f,
-        log=True,
-    )
+    pa, pb, pc, pd = PANELS["figure3"]
+    _time_axes(a, pa, t_f, log=True)
     _both(a, gvc, classical, "ev_norm", r"$\|\dot{\tilde\theta}\|$", log=True)
 
     which = {(True, True): "GVC (solid) and CL (dashed, thin)", (True, False): "GVC", (False, True): "CL"}
-    _time_axes(b, f"(b) joint torques, {which[gvc is not None, classical is not None]}", r"$\tau_k$ [N m]", t_f)
+    _time_axes(b, pb._replace(title=pb.title.format(which=which[gvc is not None, classical is not None])), t_f)
     handles = []
     if gvc is not None:
         handles += _joint_series(b, gvc.t, gvc.tau, r"\tau_{{{k}}}", {"linewidth": 1.6})
@@ -514,17 +571,12 @@ def figure3(
         _missing(c, "(c) quasi-velocities u, GVC", "GVC")
         _missing(d, "(d) elements of N, GVC", "GVC")
         return _finish(fig)
-    _time_axes(
-        c,
-        r"(c) quasi-velocities $u_k$ (solid), joint velocities $\dot\theta_k$ (dotted), GVC",
-        r"$u_k$, $\dot\theta_k$ [rad/s]",
-        t_f,
-    )
+    _time_axes(c, pc, t_f)
     solid = _joint_series(c, gvc.t, gvc.u, "u_{{{k}}}", {"linewidth": 1.8})
     _joint_series(c, gvc.t, gvc.v, r"\dot\theta_{{{k}}}", {"linestyle": ":", "linewidth": 1.4})
     _legend(c, [*solid, _proxy(c, r"$\dot\theta_k$", linestyle=":", linewidth=1.4)])
 
-    _time_axes(d, r"(d) elements $N_k$ of $N = \Upsilon^T M \Upsilon$, GVC", r"$N_k$ [kg m$^2$]", t_f)
+    _time_axes(d, pd, t_f)
     _joint_series(d, gvc.t, gvc.N, "N_{{{k}}}")
     _legend(d)
     return _finish(fig)
@@ -550,18 +602,17 @@ def figure4(
     colors = joint_colors(n)
     has_gvc = gvc is not None and gvc.u is not None
 
+    pa, pb, pc, pd = PANELS["figure4"]
     if gvc is not None and has_gvc:
-        _time_axes(a, r"(a) Euclidean norm $\|\Upsilon^{-1}\|_2$, GVC", r"$\|\Upsilon^{-1}\|_2$ [-]", t_f)
+        _time_axes(a, pa, t_f)
         _series(a, gvc.t, gvc.yinv_norm, **{**_look(gvc, 0), "label": r"$\|\Upsilon^{-1}\|_2$"})
         a.axhline(1.0, color="k", linewidth=1.0, linestyle="-.", label="1", gid="one")
         a.set_ylim(bottom=min(0.9, float(np.nanmin(gvc.yinv_norm)) - 0.05))
         _legend(a)
     else:
-        _missing(a, r"(a) Euclidean norm $\|\Upsilon^{-1}\|_2$, GVC", "GVC")
+        _missing(a, pa.title, "GVC")
 
-    b.set_title(r"(b) phase curves: $u_k$ of GVC (solid), $v_k = \dot\theta_k$ of CL (dashed)", fontsize=11)
-    b.set_xlabel(r"joint position error $\tilde\theta_k$ [rad]")
-    b.set_ylabel(r"$u_k$, $v_k$ [rad/s]")
+    _texts(b, pb)
     b.grid(True, alpha=0.3)
     b.xaxis.set_major_locator(MaxNLocator(nbins=6))  # errors print long (-0.175): fewer ticks, none overlap
     handles: list[Line2D] = []
@@ -588,19 +639,14 @@ def figure4(
     _legend(b, handles)
 
     if gvc is not None and has_gvc:
-        _time_axes(
-            c,
-            r"(c) kinetic energy $\frac{1}{2}N_k u_k^2$ of each quasi-velocity and total $K$, GVC",
-            "kinetic energy [J]",
-            t_f,
-        )
+        _time_axes(c, pc, t_f)
         _joint_series(c, gvc.t, gvc.quasi_kinetic_energy, r"\frac{{1}}{{2}}N_{{{k}}}u_{{{k}}}^2")
         _series(c, gvc.t, gvc.quasi_kinetic_energy.sum(axis=1), color="k", linewidth=2.2, label="$K$", gid="total")
         _legend(c)
     else:
         _missing(c, r"(c) kinetic energy $\frac{1}{2}N_k u_k^2$, GVC", "GVC")
 
-    _time_axes(d, "(d) kinetic energy of the manipulator (log scale)", "K [J]", t_f, log=True)
+    _time_axes(d, pd, t_f, log=True)
     _both(d, gvc, classical, "kinetic_energy", "$K$", log=True)
     return _finish(fig)
 
@@ -625,23 +671,15 @@ def comparison(
     t_f = _end_of_motion(runs[0], t_f)
     what = f"Comparison of {len(runs)} controller{'s' if len(runs) > 1 else ''}: errors, kinetic energy and torque"
     fig, (a, b, c, d) = _new_figure(_title(what, label, _conditions(conditions, *runs)), fig)
-    panels = (
-        (a, "e_norm", r"(a) joint position error norms $\|\tilde\theta\|$ (log scale)", r"$\|\tilde\theta\|$ [rad]"),
-        (
-            b,
-            "ev_norm",
-            r"(b) joint velocity error norms $\|\dot{\tilde\theta}\|$ (log scale)",
-            r"$\|\dot{\tilde\theta}\|$ [rad/s]",
-        ),
-        (c, "kinetic_energy", "(c) kinetic energy of the manipulator (log scale)", "K [J]"),
-    )
-    for ax, _, title, ylabel in panels:
-        _time_axes(ax, title, ylabel, t_f, log=True)
-    _time_axes(d, r"(d) joint torque norm $\|\tau\|$", r"$\|\tau\|$ [N m]", t_f)
+    pa, pb, pc, pd = PANELS["comparison"]
+    panels = ((a, "e_norm", pa), (b, "ev_norm", pb), (c, "kinetic_energy", pc))
+    for ax, _, panel in panels:
+        _time_axes(ax, panel, t_f, log=True)
+    _time_axes(d, pd, t_f)
     for index, (name, r) in enumerate(results.items()):
         s = style(name, index)
         line = {"color": s.color, "label": s.label, "linewidth": 1.6, "linestyle": DASHES[index % len(DASHES)]}
-        for ax, field, _, _ in panels:
+        for ax, field, _ in panels:
             _series(ax, r.t, _positive(getattr(r, field)), **line)
         _series(d, r.t, np.linalg.norm(r.tau, axis=1), **line)
     limit = torque_limit(runs, runs[0].tau.shape[1])
@@ -673,16 +711,15 @@ def taskspace(
     t_f = _end_of_motion(ref, t_f)
     what = f"Task space: the path of frame {ref.frame!r} and its error" if ref.frame else "Task space"
     fig, (a, b, c, d) = _new_figure(_title(what, label, _conditions(conditions, *runs)), fig)
-    views = ((a, 0, 1, "(a) from above"), (b, 0, 2, "(b) from the side"), (c, 1, 2, "(c) from the front"))
-    for ax, i, j, title in views:
-        ax.set_title(title, fontsize=11)
-        ax.set_xlabel(f"{'xyz'[i]} [m]")
-        ax.set_ylabel(f"{'xyz'[j]} [m]")
+    pa, pb, pc, pd = PANELS["taskspace"]
+    views = ((a, 0, 1, pa), (b, 0, 2, pb), (c, 1, 2, pc))
+    for ax, i, j, panel in views:
+        _texts(ax, panel)
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(True, alpha=0.3)
         keep = decimate_path(x_des[:, i], x_des[:, j])
         ax.plot(x_des[keep, i], x_des[keep, j], color="black", linewidth=2.4, label=r"desired $x_d$")
-    _time_axes(d, r"(d) task-space error $\|x_d - x\|$ (log scale)", r"$\|x_d - x\|$ [m]", t_f, log=True)
+    _time_axes(d, pd, t_f, log=True)
     for index, (name, r) in enumerate(results.items()):
         if r.x is None:
             continue
@@ -928,21 +965,32 @@ def write_figure(fig: Figure, path: Path, fmt: str = "png", dpi: float | None = 
     return path
 
 
-def rehearse() -> None:
-    """Typeset one plain and one mathtext label on a tiny canvas, so matplotlib's mathtext
-    parser is built and its fonts loaded before the first figure of a run (what the process of
-    :func:`gvc_pin.figure_workers.prestart` does while the run is simulated; the workers it
-    forks inherit them). A whole rehearsal figure would cost as much as the figure it warms."""
-    fig = Figure(figsize=(1.0, 1.0), dpi=DPI)
-    FigureCanvasAgg(fig)
-    fig.text(0.1, 0.3, r"$\|\dot{\tilde\theta}\|$ [rad/s]", fontsize=8)
-    fig.text(0.1, 0.7, "time t [s] 10⁻³", fontsize=8)
-    fig.canvas.draw()
+def typeset_ahead(fig: Figure, stop: Callable[[], bool] = lambda: False) -> int:
+    """Typeset every title and axis label of :data:`PANELS` (and the t_f mark) with the renderer
+    of ``fig``, a :func:`blank`, as the figures' own texts are typeset, and keep them there: a
+    figure drawn into ``fig``, or into a forked copy of it, finds them typeset (matplotlib keeps
+    a renderer's text extents and its last 50 formulas) and its fonts loaded. The process of
+    :func:`gvc_pin.figure_workers.prestart` does this while it waits for the results, formulas
+    first (they cost most); it stops as soon as ``stop()`` is true (the results came). Returns
+    how many texts it typeset."""
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]  # an Agg canvas (blank)
+    sizes = {"title": TITLE_SIZE, "xlabel": rcParams["axes.labelsize"], "ylabel": rcParams["axes.labelsize"]}
+    texts = {(TF_MARK, rcParams["font.size"])}
+    texts |= {(text, sizes[role]) for panels in PANELS.values() for p in panels for role, text in p._asdict().items()}
+    done = 0
+    for text, size in sorted(texts, key=lambda ts: (not is_math_text(ts[0]), str(ts))):
+        if stop():
+            break
+        Text(0.0, 0.0, text, fontsize=size, figure=fig).get_window_extent(renderer)
+        done += 1
+    return done
 
 
 __all__ = [
     "FORMATS",
     "MAX_POINTS",
+    "PANELS",
+    "Panel",
     "blank",
     "comparison",
     "decimate",
@@ -956,10 +1004,10 @@ __all__ = [
     "joint_colors",
     "math_label",
     "place",
-    "rehearse",
     "save_figures",
     "set_time_range",
     "taskspace",
     "torque_limit",
+    "typeset_ahead",
     "write_figure",
 ]

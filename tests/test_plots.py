@@ -661,6 +661,37 @@ def test_a_grid_place_cannot_lay_out_leaves_its_titles_to_matplotlib():
     assert all(ax.title.get_position()[1] > 1.0 for ax in axes)  # matplotlib lifted them again
 
 
+def test_typeset_ahead_leaves_a_figure_only_the_formulas_of_its_run_to_typeset(paper, tmp_path, monkeypatch):
+    """A blank whose renderer typeset the figures' titles and labels ahead (what the figure
+    process does while the run is simulated) draws each figure of the paper run without typesetting
+    any of the mathtext titles and axis labels the drawn figure shows, and to the same pixels as a
+    figure drawn from nothing. Without it, those formulas are typeset while drawing."""
+    from matplotlib import _mathtext
+    from matplotlib.cbook import is_math_text
+
+    parsed: list[str] = []
+    parse = _mathtext.Parser.parse  # matplotlib parses a formula only when its renderer has not yet
+    monkeypatch.setattr(_mathtext.Parser, "parse", lambda self, s, *a, **k: parsed.append(s) or parse(self, s, *a, **k))
+    results = paper[1]
+    for name in plots.figure_names(results):
+        for ahead in (True, False):
+            blank = plots.blank()
+            if ahead:
+                assert plots.typeset_ahead(blank) > 0
+            parsed.clear()
+            (path,) = plots.save_figures(results, tmp_path / str(ahead), t_f=1.0, names=(name,), blanks=[blank])
+            fig = plots.figures(results, t_f=1.0, names=(name,))[name]
+            shown = {
+                t for ax in fig.axes for t in (ax.get_title(), ax.get_xlabel(), ax.get_ylabel()) if is_math_text(t)
+            }
+            assert shown, name
+            if ahead:
+                assert not shown & set(parsed), name
+            else:  # the check can fail: drawn from nothing, the figure typesets them itself
+                assert shown <= set(parsed), name
+                assert path.read_bytes() == (tmp_path / "True" / path.name).read_bytes(), name
+
+
 def test_a_figure_is_drawn_only_into_an_empty_figure(paper):
     used = plots.figure2(paper[1]["gvc"], paper[1]["classical"], t_f=1.0)
     with pytest.raises(ValueError, match=r"empty figure of plots\.blank"):

@@ -158,7 +158,11 @@ class FigureServer:
         context = multiprocessing.get_context("fork")
         self._conn, child = context.Pipe()
         self._process = context.Process(target=_serve, args=(child, self._conn), name="gvc-pin figures")
-        self._process.start()
+        gc.freeze()  # what it inherits is left alone by its collector: no page of it is copied by a collection
+        try:
+            self._process.start()
+        finally:
+            gc.unfreeze()
         child.close()
         self._sent = False
 
@@ -215,6 +219,7 @@ def _serve(conn: Connection, parent_end: Connection) -> None:
     parent_end.close()
     blank = None
     try:
+        gc.disable()  # until the results come: importing and typesetting make objects that all stay
         try:
             from . import plots
 
@@ -226,6 +231,8 @@ def _serve(conn: Connection, parent_end: Connection) -> None:
             job = conn.recv()
         except EOFError:
             return
+        finally:
+            gc.enable()
         if job is None:
             return
         results, out, fmt, kw = job

@@ -354,6 +354,7 @@ def _time_axes(ax: Axes, panel: Panel, t_f: float | None, log: bool = False) -> 
 
 
 def _texts(ax: Axes, panel: Panel) -> None:
+    """The title and axis labels of a panel, as :func:`typeset_ahead` typesets them."""
     ax.set_title(panel.title, fontsize=TITLE_SIZE)
     ax.set_xlabel(panel.xlabel)
     ax.set_ylabel(panel.ylabel)

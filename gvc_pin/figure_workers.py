@@ -232,6 +232,7 @@ def _serve(conn: Connection, parent_end: Connection) -> None:
         except EOFError:
             return
         finally:
+            gc.freeze()  # what it made stays: a collection of all of it would delay the workers
             gc.enable()
         if job is None:
             return

@@ -112,7 +112,7 @@ PANELS: dict[str, tuple[Panel, Panel, Panel, Panel]] = {
         Panel(
             r"(a) joint velocity error norms $\|\dot{\tilde\theta}\|$ (log scale)", r"$\|\dot{\tilde\theta}\|$ [rad/s]"
         ),
-        Panel("(b) joint torques, {which}", r"$\tau_k$ [N m]"),
+        Panel("(b) joint torques", r"$\tau_k$ [N m]"),  # and which controllers' (figure3)
         Panel(
             r"(c) quasi-velocities $u_k$ (solid), joint velocities $\dot\theta_k$ (dotted), GVC",
             r"$u_k$, $\dot\theta_k$ [rad/s]",
@@ -551,7 +551,7 @@ def figure3(
     _both(a, gvc, classical, "ev_norm", r"$\|\dot{\tilde\theta}\|$", log=True)
 
     which = {(True, True): "GVC (solid) and CL (dashed, thin)", (True, False): "GVC", (False, True): "CL"}
-    _time_axes(b, pb._replace(title=pb.title.format(which=which[gvc is not None, classical is not None])), t_f)
+    _time_axes(b, pb._replace(title=f"{pb.title}, {which[gvc is not None, classical is not None]}"), t_f)
     handles = []
     if gvc is not None:
         handles += _joint_series(b, gvc.t, gvc.tau, r"\tau_{{{k}}}", {"linewidth": 1.6})

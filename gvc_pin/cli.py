@@ -308,6 +308,9 @@ def _main(argv: list[str]) -> int:
         prestart()
     try:
         robot, scenario, chosen = _prepare(args, argv)
+        from .figure_workers import expect
+
+        expect(robot.model.nv, chosen)  # the figure process typesets the run's legends while it waits
         if args.bench:
             from .bench import bench, format_bench
 

@@ -4,8 +4,9 @@ matplotlib takes about a second to import and its first text costs more than the
 run's figures are not drawn by the process that simulates it. :func:`prestart` forks one
 process as soon as a command knows it will draw figures: it imports :mod:`gvc_pin.plots`,
 makes one blank figure (:func:`gvc_pin.plots.blank`: panels and ticks, a quarter of a figure's
-cost) and typesets the figures' titles and axis labels with its renderer
-(:func:`gvc_pin.plots.typeset_ahead`: their formulas are a sixth of a figure's cost) while the
+cost) and typesets the figures' titles, axis labels and, once the command knows the run's
+joints and controllers (:func:`expect`), legends with its renderer
+(:func:`gvc_pin.plots.typeset_ahead`: their formulas are a fifth of a figure's cost) while the
 robot is loaded and the run simulated, on a core the simulation leaves idle. :func:`start_figures` hands
 it the results (pickled through a pipe); it forks one worker per figure from its warmed state,
 and every worker draws its figure into its own copy of that one blank (a fork copies it for
@@ -24,7 +25,7 @@ from collections.abc import Callable, Mapping, Sequence
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from .figureset import figure_names
 
@@ -148,6 +149,13 @@ class PendingFigures:
         self._pending.cancel()
 
 
+class Expected(NamedTuple):
+    """What a run's figures will show before its results come (:func:`expect`)."""
+
+    joints: int
+    controllers: tuple[str, ...]
+
+
 class FigureServer:
     """One forked process that imports :mod:`gvc_pin.plots` and prepares a blank at once, then
     waits for the results to draw (:func:`prestart`). Its answer is the list of the groups'
@@ -165,6 +173,10 @@ class FigureServer:
             gc.unfreeze()
         child.close()
         self._sent = False
+
+    def expect(self, joints: int, controllers: Sequence[str]) -> None:
+        """Tell the process the run's number of joints and its controllers (:func:`expect`)."""
+        self._conn.send(Expected(joints, tuple(controllers)))
 
     def submit(self, job: tuple) -> None:
         self._conn.send(job)
@@ -206,6 +218,14 @@ def prestart() -> FigureServer | None:
     return server
 
 
+def expect(joints: int, controllers: Sequence[str]) -> None:
+    """Tell the process of :func:`prestart` the run's number of joints and its controllers as
+    soon as the command knows them, so it typesets the legends of the run's figures too while it
+    waits for the results (:func:`gvc_pin.plots.typeset_ahead`). Nothing when there is none."""
+    if _PRESTARTED:
+        _PRESTARTED[-1].expect(joints, controllers)
+
+
 def discard() -> None:
     """Stop the process of :func:`prestart` that was not used (e.g. the command failed)."""
     while _PRESTARTED:
@@ -223,12 +243,12 @@ def _serve(conn: Connection, parent_end: Connection) -> None:
         try:
             from . import plots
 
+            plots.keep_formulas()  # what is typeset ahead is more than matplotlib keeps
             blank = plots.blank()  # one for all: each worker forked from here draws into its own copy
-            plots.typeset_ahead(blank, stop=conn.poll)  # inherited with the blank, until the results come
         except Exception:
             pass
         try:
-            job = conn.recv()
+            job = _typeset_until_job(conn, blank)
         except EOFError:
             return
         finally:
@@ -245,6 +265,26 @@ def _serve(conn: Connection, parent_end: Connection) -> None:
         _answer(conn, reply)
     except KeyboardInterrupt:  # Ctrl-C reaches the whole process group: the command reports it
         return
+
+
+def _typeset_until_job(conn: Connection, blank: Any) -> Any:
+    """Typeset ahead with the renderer of ``blank`` (:func:`gvc_pin.plots.typeset_ahead`: every
+    worker forked afterwards inherits what it typeset) until the job comes, and return it. What
+    the run's figures will show (:class:`Expected`), when it comes first, adds their legends to
+    what is typeset. Raises EOFError when the command is gone."""
+    expected: dict[str, Any] = {}
+    while True:
+        if blank is not None:
+            try:
+                from . import plots
+
+                plots.typeset_ahead(blank, stop=conn.poll, **expected)
+            except Exception:
+                blank = None  # the workers typeset for themselves
+        message = conn.recv()
+        if not isinstance(message, Expected):
+            return message
+        expected = message._asdict()
 
 
 def start_figures(
@@ -287,11 +327,13 @@ def _save_one(
 
 
 __all__ = [
+    "Expected",
     "FigureServer",
     "Pending",
     "PendingFigures",
     "can_fork",
     "discard",
+    "expect",
     "prestart",
     "start_figures",
     "start_in_workers",

@@ -41,6 +41,7 @@ Not imported by ``import gvc_pin`` (matplotlib takes a while to import): ``from 
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import textwrap
@@ -62,7 +63,7 @@ from matplotlib.ticker import AutoLocator, FuncFormatter, MaxNLocator, NullLocat
 from matplotlib.transforms import Bbox
 
 from .controllers import PAPER_CONTROLLERS, style
-from .figureset import figure_names
+from .figureset import PAPER_FIGURES, figure_names
 from .result import SimulationResult
 
 FORMATS = ("png", "pdf", "svg")
@@ -85,6 +86,10 @@ DASHES = ("-", "--", "-.", ":")
 """Line styles of the controllers in the comparison, in run order: curves that coincide stay visible."""
 TITLE_SIZE = 11
 """Points of a panel's title."""
+LEGEND_SIZE = 8
+"""Points of a legend's entries."""
+FORMULAS_KEPT = 256
+"""Typeset formulas the figure process keeps (:func:`keep_formulas`; matplotlib keeps 50)."""
 TIME_LABEL = "time t [s]"
 TF_MARK = r" $t_f$"
 """The label of the t_f line in every time panel."""
@@ -149,6 +154,57 @@ PANELS: dict[str, tuple[Panel, Panel, Panel, Panel]] = {
 """The panels (a)-(d) of each figure (:func:`gvc_pin.figureset.figure_names`), in order: the
 texts that do not depend on the run, so a process can typeset them before the results come
 (:func:`typeset_ahead`)."""
+
+SYMBOLS: dict[str, str] = {
+    "q_des": r"\theta_{{d,{k}}}",
+    "q_travelled": r"\theta_{{d,{k}}} - \theta_{{d,{k}}}(0)",
+    "v_des": r"\dot\theta_{{d,{k}}}",
+    "e": r"\tilde\theta_{{{k}}}",
+    "tau": r"\tau_{{{k}}}",
+    "tau_cl": r"\tau_{{{k}}}^{{CL}}",
+    "u": "u_{{{k}}}",
+    "v": r"\dot\theta_{{{k}}}",
+    "v_cl": "v_{{{k}}}",
+    "N": "N_{{{k}}}",
+    "quasi_kinetic_energy": r"\frac{{1}}{{2}}N_{{{k}}}u_{{{k}}}^2",
+}
+"""The mathtext symbol of joint ``{k}`` of each recorded series (a field of
+:class:`SimulationResult`; ``q_travelled``: the angle travelled of a continuous joint, ``tau_cl``
+and ``v_cl``: the classical run's, where both are shown), as the legends write them."""
+
+NORMS: dict[str, str] = {
+    "e_norm": r"$\|\tilde\theta\|$",
+    "ev_norm": r"$\|\dot{\tilde\theta}\|$",
+    "kinetic_energy": "$K$",
+}
+"""The symbol of each norm the paper's figures show for both controllers, "symbol, label"."""
+
+
+class Legend(NamedTuple):
+    """The legend entries of a figure that its run decides only through its number of joints and
+    its controllers: one entry per joint k of each of :data:`SYMBOLS` ``joints``, one per controller
+    of each of :data:`NORMS` ``norms`` ("symbol, label"), the controllers' labels, and
+    ``entries`` as they are."""
+
+    joints: tuple[str, ...] = ()
+    norms: tuple[str, ...] = ()
+    entries: tuple[str, ...] = ()
+
+
+LEGENDS: dict[str, Legend] = {
+    "figure2": Legend(("q_des", "e"), ("e_norm",), (r"$\dot\theta_{d,k}$",)),
+    "figure3": Legend(("tau", "u", "N"), ("ev_norm",), (r"$\dot\theta_k$", r"$\pm$ torque limit")),
+    "figure4": Legend(
+        ("u", "quasi_kinetic_energy"),
+        ("kinetic_energy",),
+        (r"$\|\Upsilon^{-1}\|_2$", "1", "$v_{k}$", r"at $t_f$", "$K$"),
+    ),
+    "comparison": Legend(entries=(r"$\|L\|$, torque limits",)),
+    "taskspace": Legend(entries=(r"desired $x_d$",)),
+}
+"""The legends of each figure of a run with both of the paper's controllers, as far as they are known
+before the results come (:func:`typeset_ahead`): the figure functions draw their entries from
+:data:`SYMBOLS` and :data:`NORMS`."""
 
 
 # --- data ---------------------------------------------------------------------------------------
@@ -376,7 +432,7 @@ def _legend(ax: Axes, handles: list | None = None) -> None:
     if handles:
         ax.legend(
             handles=handles,
-            fontsize=8,
+            fontsize=LEGEND_SIZE,
             ncol=math.ceil(len(handles) / LEGEND_ROWS),
             loc="upper left",
             bbox_to_anchor=(1.01, 1.0),
@@ -429,14 +485,12 @@ def _look(r: SimulationResult, paper_index: int) -> dict:
     return {"label": s.label, "color": s.color, **(GVC_LINE, CL_LINE)[paper_index]}
 
 
-def _both(
-    ax: Axes, gvc: SimulationResult | None, classical: SimulationResult | None, field: str, symbol: str, log: bool
-) -> None:
-    """A scalar series of both controllers: GVC solid, CL dashed, each in its colour."""
+def _both(ax: Axes, gvc: SimulationResult | None, classical: SimulationResult | None, field: str, log: bool) -> None:
+    """A scalar series of both controllers (a norm of :data:`NORMS`): GVC solid, CL dashed, each in its colour."""
     for index, r in enumerate((gvc, classical)):
         if r is not None:
             y, look = getattr(r, field), _look(r, index)
-            _series(ax, r.t, _positive(y) if log else y, **{**look, "label": f"{symbol}, {look['label']}"})
+            _series(ax, r.t, _positive(y) if log else y, **{**look, "label": f"{NORMS[field]}, {look['label']}"})
     _legend(ax)
 
 
@@ -498,17 +552,17 @@ def figure2(
     title = _title("Figure 2: trajectories and joint position errors", label, _conditions(conditions, gvc, classical))
     fig, (a, b, c, d) = _new_figure(title, fig)
     n = ref.v_des.shape[1]
-    theta_d, theta_label = ref.q_des, r"\theta_{{d,{k}}}"
+    theta_d, theta_label = ref.q_des, SYMBOLS["q_des"]
     if ref.q_des.shape[1] != n:  # continuous joints (cos, sin): show the joint angle travelled instead
         from scipy.integrate import cumulative_trapezoid  # here: scipy.integrate takes 0.4 s to import
 
         theta_d = cumulative_trapezoid(ref.v_des, ref.t, axis=0, initial=0.0)
-        theta_label = r"\theta_{{d,{k}}} - \theta_{{d,{k}}}(0)"
+        theta_label = SYMBOLS["q_travelled"]
 
     pa, pb, pc, pd = PANELS["figure2"]
     _time_axes(a, pa, t_f)
     solid = _joint_series(a, ref.t, theta_d, theta_label)
-    _joint_series(a, ref.t, ref.v_des, r"\dot\theta_{{d,{k}}}", {"linestyle": "--"})
+    _joint_series(a, ref.t, ref.v_des, SYMBOLS["v_des"], {"linestyle": "--"})
     _legend(a, [*solid, _proxy(a, r"$\dot\theta_{d,k}$", linestyle="--")])
 
     if gvc is not None and classical is not None:
@@ -518,12 +572,12 @@ def figure2(
             _missing(ax, panel.title, what)
             continue
         _time_axes(ax, panel, t_f)
-        _joint_series(ax, r.t, r.e, r"\tilde\theta_{{{k}}}")
+        _joint_series(ax, r.t, r.e, SYMBOLS["e"])
         ax.axhline(0.0, color="0.6", linewidth=0.8, gid="zero")
         _legend(ax)
 
     _time_axes(d, pd, t_f, log=True)
-    _both(d, gvc, classical, "e_norm", r"$\|\tilde\theta\|$", log=True)
+    _both(d, gvc, classical, "e_norm", log=True)
     return _finish(fig)
 
 
@@ -548,16 +602,16 @@ def figure3(
 
     pa, pb, pc, pd = PANELS["figure3"]
     _time_axes(a, pa, t_f, log=True)
-    _both(a, gvc, classical, "ev_norm", r"$\|\dot{\tilde\theta}\|$", log=True)
+    _both(a, gvc, classical, "ev_norm", log=True)
 
     which = {(True, True): "GVC (solid) and CL (dashed, thin)", (True, False): "GVC", (False, True): "CL"}
     _time_axes(b, pb._replace(title=f"{pb.title}, {which[gvc is not None, classical is not None]}"), t_f)
     handles = []
     if gvc is not None:
-        handles += _joint_series(b, gvc.t, gvc.tau, r"\tau_{{{k}}}", {"linewidth": 1.6})
+        handles += _joint_series(b, gvc.t, gvc.tau, SYMBOLS["tau"], {"linewidth": 1.6})
     if classical is not None:
         style_cl = {"linestyle": "--", "linewidth": 0.9} if gvc is not None else {"linestyle": "--"}
-        lines = _joint_series(b, classical.t, classical.tau, r"\tau_{{{k}}}^{{CL}}", style_cl, label=gvc is None)
+        lines = _joint_series(b, classical.t, classical.tau, SYMBOLS["tau_cl"], style_cl, label=gvc is None)
         if gvc is None:
             handles += lines
     if gvc is not None and classical is not None:
@@ -573,12 +627,12 @@ def figure3(
         _missing(d, "(d) elements of N, GVC", "GVC")
         return _finish(fig)
     _time_axes(c, pc, t_f)
-    solid = _joint_series(c, gvc.t, gvc.u, "u_{{{k}}}", {"linewidth": 1.8})
-    _joint_series(c, gvc.t, gvc.v, r"\dot\theta_{{{k}}}", {"linestyle": ":", "linewidth": 1.4})
+    solid = _joint_series(c, gvc.t, gvc.u, SYMBOLS["u"], {"linewidth": 1.8})
+    _joint_series(c, gvc.t, gvc.v, SYMBOLS["v"], {"linestyle": ":", "linewidth": 1.4})
     _legend(c, [*solid, _proxy(c, r"$\dot\theta_k$", linestyle=":", linewidth=1.4)])
 
     _time_axes(d, pd, t_f)
-    _joint_series(d, gvc.t, gvc.N, "N_{{{k}}}")
+    _joint_series(d, gvc.t, gvc.N, SYMBOLS["N"])
     _legend(d)
     return _finish(fig)
 
@@ -617,7 +671,7 @@ def figure4(
     b.grid(True, alpha=0.3)
     b.xaxis.set_major_locator(MaxNLocator(nbins=6))  # errors print long (-0.175): fewer ticks, none overlap
     handles: list[Line2D] = []
-    for r, y_name, line_style, sym in ((gvc, "u", "-", "u"), (classical, "v", "--", "v")):
+    for r, y_name, line_style, sym in ((gvc, "u", "-", "u"), (classical, "v", "--", "v_cl")):
         if r is None or (y := getattr(r, y_name)) is None:
             continue
         i_f = None if t_f is None else r.index(t_f)
@@ -630,25 +684,26 @@ def figure4(
                 color=colors[k],
                 linestyle=line_style,
                 linewidth=1.5,
-                label=f"${sym}_{{{k + 1}}}$",
+                label=f"${SYMBOLS[sym].format(k=k + 1)}$",
             )
             if i_f is not None:
                 b.plot(r.e[i_f, k], y[i_f, k], "o", color=colors[k], markersize=4, gid="t_f")
-        handles += lines if not handles else [_proxy(b, f"${sym}_k$", linestyle=line_style, linewidth=1.5)]
+        any_joint = f"${SYMBOLS[sym].format(k='k')}$"
+        handles += lines if not handles else [_proxy(b, any_joint, linestyle=line_style, linewidth=1.5)]
     if t_f is not None:
         handles.append(b.plot([], [], "o", color="0.3", markersize=4, label=r"at $t_f$", gid="legend")[0])
     _legend(b, handles)
 
     if gvc is not None and has_gvc:
         _time_axes(c, pc, t_f)
-        _joint_series(c, gvc.t, gvc.quasi_kinetic_energy, r"\frac{{1}}{{2}}N_{{{k}}}u_{{{k}}}^2")
+        _joint_series(c, gvc.t, gvc.quasi_kinetic_energy, SYMBOLS["quasi_kinetic_energy"])
         _series(c, gvc.t, gvc.quasi_kinetic_energy.sum(axis=1), color="k", linewidth=2.2, label="$K$", gid="total")
         _legend(c)
     else:
         _missing(c, r"(c) kinetic energy $\frac{1}{2}N_k u_k^2$, GVC", "GVC")
 
     _time_axes(d, pd, t_f, log=True)
-    _both(d, gvc, classical, "kinetic_energy", "$K$", log=True)
+    _both(d, gvc, classical, "kinetic_energy", log=True)
     return _finish(fig)
 
 
@@ -966,11 +1021,31 @@ def write_figure(fig: Figure, path: Path, fmt: str = "png", dpi: float | None = 
     return path
 
 
-def typeset_ahead(fig: Figure, stop: Callable[[], bool] = lambda: False) -> int:
+def legend_texts(joints: int, controllers: Sequence[str]) -> set[str]:
+    """The legend entries of :data:`LEGENDS` that the figures of a run of ``controllers`` (names,
+    in run order) on an arm of ``joints`` velocity coordinates show: Figures 2-4 only when the run
+    has both of the paper's controllers (then with their labels), the comparison and the
+    task-space figure with every controller's label."""
+    labels = [style(name, index).label for index, name in enumerate(controllers)]
+    paper = [style(name).label for name in PAPER_CONTROLLERS if name in controllers]
+    texts: set[str] = set()
+    for name in (*figure_names(dict.fromkeys(controllers)), "taskspace"):
+        legend, shown = LEGENDS[name], paper if name in PAPER_FIGURES else labels
+        texts |= {f"${SYMBOLS[key].format(k=k)}$" for key in legend.joints for k in range(1, joints + 1)}
+        texts |= {f"{NORMS[key]}, {label}" for key in legend.norms for label in shown}
+        texts |= {*legend.entries, *shown}
+    return texts
+
+
+def typeset_ahead(
+    fig: Figure, stop: Callable[[], bool] = lambda: False, joints: int = 0, controllers: Sequence[str] = ()
+) -> int:
     """Typeset every title and axis label of :data:`PANELS` (and the t_f mark) with the renderer
     of ``fig``, a :func:`blank`, as the figures' own texts are typeset, and keep them there: a
     figure drawn into ``fig``, or into a forked copy of it, finds them typeset (matplotlib keeps
-    a renderer's text extents and its last 50 formulas) and its fonts loaded. The process of
+    a renderer's text extents and its last formulas, see :func:`keep_formulas`) and its fonts
+    loaded. Given the run's number of ``joints`` and its ``controllers``, also the legend entries
+    its figures will show (:func:`legend_texts`). The process of
     :func:`gvc_pin.figure_workers.prestart` does this while it waits for the results, formulas
     first (they cost most); it stops as soon as ``stop()`` is true (the results came). Returns
     how many texts it typeset."""
@@ -978,6 +1053,8 @@ def typeset_ahead(fig: Figure, stop: Callable[[], bool] = lambda: False) -> int:
     sizes = {"title": TITLE_SIZE, "xlabel": rcParams["axes.labelsize"], "ylabel": rcParams["axes.labelsize"]}
     texts = {(TF_MARK, rcParams["font.size"])}
     texts |= {(text, sizes[role]) for panels in PANELS.values() for p in panels for role, text in p._asdict().items()}
+    if joints:
+        texts |= {(text, LEGEND_SIZE) for text in legend_texts(joints, controllers)}
     done = 0
     for text, size in sorted(texts, key=lambda ts: (not is_math_text(ts[0]), str(ts))):
         if stop():
@@ -987,10 +1064,26 @@ def typeset_ahead(fig: Figure, stop: Callable[[], bool] = lambda: False) -> int:
     return done
 
 
+def keep_formulas(size: int = FORMULAS_KEPT) -> None:
+    """Let matplotlib keep the last ``size`` formulas it typeset in this process (its own cache
+    of them keeps 50, and forgets what it held when this changes it). The figure process of
+    :mod:`gvc_pin.figure_workers` calls this before :func:`typeset_ahead`: the paper run's
+    figures show 55 formulas."""
+    from matplotlib.mathtext import MathTextParser
+
+    cached = MathTextParser._parse_cached
+    if hasattr(cached, "__wrapped__") and cached.cache_parameters().get("maxsize") != size:
+        MathTextParser._parse_cached = functools.lru_cache(size)(cached.__wrapped__)  # type: ignore[method-assign]
+
+
 __all__ = [
     "FORMATS",
+    "LEGENDS",
     "MAX_POINTS",
+    "NORMS",
     "PANELS",
+    "SYMBOLS",
+    "Legend",
     "Panel",
     "blank",
     "comparison",
@@ -1003,6 +1096,8 @@ __all__ = [
     "figures",
     "infer_t_f",
     "joint_colors",
+    "keep_formulas",
+    "legend_texts",
     "math_label",
     "place",
     "save_figures",

@@ -661,41 +661,85 @@ def test_a_grid_place_cannot_lay_out_leaves_its_titles_to_matplotlib():
     assert all(ax.title.get_position()[1] > 1.0 for ax in axes)  # matplotlib lifted them again
 
 
-def test_typeset_ahead_leaves_a_figure_only_the_formulas_of_its_run_to_typeset(paper, tmp_path, monkeypatch):
+def test_typeset_ahead_leaves_a_figure_nothing_of_its_run_to_typeset(paper, tmp_path, monkeypatch):
     """A blank whose renderer typeset the figures' titles and labels ahead (what the figure
     process does while the run is simulated) draws each figure of the paper run without typesetting
-    any of the mathtext titles and axis labels the drawn figure shows, and to the same pixels as a
-    figure drawn from nothing. Without it, those formulas are typeset while drawing."""
+    any of the mathtext titles and axis labels the drawn figure shows; told the run's joints and
+    controllers as well, and keeping enough formulas, without typesetting any formula at all; and
+    to the same pixels as a figure drawn from nothing. Without it, those formulas are typeset
+    while drawing."""
     from matplotlib import _mathtext
     from matplotlib.cbook import is_math_text
+    from matplotlib.mathtext import MathTextParser
 
+    monkeypatch.setattr(MathTextParser, "_parse_cached", MathTextParser._parse_cached)  # restored afterwards
+    plots.keep_formulas()
     parsed: list[str] = []
     parse = _mathtext.Parser.parse  # matplotlib parses a formula only when its renderer has not yet
     monkeypatch.setattr(_mathtext.Parser, "parse", lambda self, s, *a, **k: parsed.append(s) or parse(self, s, *a, **k))
     results = paper[1]
+    run = {"joints": results["gvc"].v.shape[1], "controllers": list(results)}
     for name in plots.figure_names(results):
-        for ahead in (True, False):
+        fig = plots.figures(results, t_f=1.0, names=(name,))[name]
+        shown = {t for ax in fig.axes for t in (ax.get_title(), ax.get_xlabel(), ax.get_ylabel()) if is_math_text(t)}
+        legends = {t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()}
+        assert shown, name
+        for ahead in ("nothing", "panels", "run"):
             blank = plots.blank()
-            if ahead:
-                assert plots.typeset_ahead(blank) > 0
+            if ahead != "nothing":
+                assert plots.typeset_ahead(blank, **(run if ahead == "run" else {})) > 0
             parsed.clear()
-            (path,) = plots.save_figures(results, tmp_path / str(ahead), t_f=1.0, names=(name,), blanks=[blank])
-            fig = plots.figures(results, t_f=1.0, names=(name,))[name]
-            shown = {
-                t for ax in fig.axes for t in (ax.get_title(), ax.get_xlabel(), ax.get_ylabel()) if is_math_text(t)
-            }
-            assert shown, name
-            if ahead:
+            (path,) = plots.save_figures(results, tmp_path / ahead, t_f=1.0, names=(name,), blanks=[blank])
+            if ahead == "nothing":  # the check can fail: drawn from nothing, the figure typesets them itself
+                assert shown | {t for t in legends if is_math_text(t)} <= set(parsed), name
+            elif ahead == "panels":
                 assert not shown & set(parsed), name
-            else:  # the check can fail: drawn from nothing, the figure typesets them itself
-                assert shown <= set(parsed), name
-                assert path.read_bytes() == (tmp_path / "True" / path.name).read_bytes(), name
+            else:
+                assert parsed == [], name
+                assert path.read_bytes() == (tmp_path / "nothing" / path.name).read_bytes(), name
+
+
+def test_legend_texts_are_the_entries_of_the_legends_drawn(paper):
+    """What typeset_ahead is told of a run holds every legend entry its figures show (entries it
+    did not know would be typeset by the workers: slower, never wrong)."""
+    results = paper[1]
+    expected = plots.legend_texts(results["gvc"].v.shape[1], list(results))
+    drawn = {
+        t.get_text()
+        for fig in plots.figures(results, t_f=1.0).values()
+        for ax in fig.axes
+        if ax.get_legend()
+        for t in ax.get_legend().get_texts()
+    }
+    assert drawn and drawn <= expected
+    assert {r"$\tilde\theta_{3}$", r"$\|\tilde\theta\|$, GVC (eq. 10)", "CL (eq. 8)"} <= drawn
 
 
 def test_a_figure_is_drawn_only_into_an_empty_figure(paper):
     used = plots.figure2(paper[1]["gvc"], paper[1]["classical"], t_f=1.0)
     with pytest.raises(ValueError, match=r"empty figure of plots\.blank"):
         plots.figure3(paper[1]["gvc"], paper[1]["classical"], fig=used)
+
+
+def test_the_figure_process_told_the_run_ahead_draws_the_figures_drawn_here(paper, tmp_path):
+    """The process of prestart, told the run's joints and controllers (expect) before the results,
+    typesets their legends while it waits; the figures it draws are byte for byte those drawn
+    here from nothing."""
+    from gvc_pin.figure_workers import can_fork, discard, expect, prestart, start_figures
+
+    if not can_fork():
+        pytest.skip("the figure process is forked")
+    results = paper[1]
+    prestart()
+    try:
+        expect(results["gvc"].v.shape[1], list(results))
+        written = start_figures(results, tmp_path / "server", t_f=1.0).result()
+    finally:
+        discard()
+    here = plots.save_figures(results, tmp_path / "here", t_f=1.0)
+    assert [p.name for p in written] == [p.name for p in here]
+    for a, b in zip(written, here, strict=True):
+        assert a.read_bytes() == b.read_bytes(), a.name
 
 
 def test_figures_drawn_by_forked_workers_are_those_drawn_here(paper, tmp_path):

@@ -1071,9 +1071,9 @@ def keep_formulas(size: int = FORMULAS_KEPT) -> None:
     figures show 55 formulas."""
     from matplotlib.mathtext import MathTextParser
 
-    cached = MathTextParser._parse_cached
+    cached = MathTextParser._parse_cached  # type: ignore[attr-defined]  # matplotlib's lru_cache of parsed formulas
     if hasattr(cached, "__wrapped__") and cached.cache_parameters().get("maxsize") != size:
-        MathTextParser._parse_cached = functools.lru_cache(size)(cached.__wrapped__)  # type: ignore[method-assign]
+        MathTextParser._parse_cached = functools.lru_cache(size)(cached.__wrapped__)  # type: ignore[attr-defined]
 
 
 __all__ = [

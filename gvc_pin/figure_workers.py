@@ -175,12 +175,20 @@ class FigureServer:
         self._sent = False
 
     def expect(self, joints: int, controllers: Sequence[str]) -> None:
-        """Tell the process the run's number of joints and its controllers (:func:`expect`)."""
-        self._conn.send(Expected(joints, tuple(controllers)))
+        """Tell the process the run's number of joints and its controllers (:func:`expect`);
+        nothing when it has stopped (:meth:`result` says so)."""
+        try:
+            self._conn.send(Expected(joints, tuple(controllers)))
+        except OSError:
+            pass
 
     def submit(self, job: tuple) -> None:
-        self._conn.send(job)
+        """Hand the process the job; when it has stopped, :meth:`result` says so."""
         self._sent = True
+        try:
+            self._conn.send(job)
+        except OSError:
+            pass
 
     def result(self) -> list:
         try:

@@ -742,6 +742,24 @@ def test_the_figure_process_told_the_run_ahead_draws_the_figures_drawn_here(pape
         assert a.read_bytes() == b.read_bytes(), a.name
 
 
+def test_a_figure_process_that_stopped_is_named_when_its_figures_are_asked_for():
+    from gvc_pin.figure_workers import can_fork, discard, expect, prestart
+
+    if not can_fork():
+        pytest.skip("the figure process is forked")
+    server = prestart()
+    assert server is not None
+    try:
+        server._process.kill()
+        server._process.join()
+        expect(3, ["gvc", "classical"])  # a broken pipe: drawing the figures says so, not this
+        server.submit(({}, Path("unused"), "png", {}))
+        with pytest.raises(RuntimeError, match="stopped without drawing the figures"):
+            server.result()
+    finally:
+        discard()
+
+
 def test_figures_drawn_by_forked_workers_are_those_drawn_here(paper, tmp_path):
     """start_figures forks one worker per figure (nothing pickled: each inherits the results and
     its own copy of the one blank); what they write is byte for byte what this process writes

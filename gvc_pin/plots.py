@@ -180,31 +180,50 @@ NORMS: dict[str, str] = {
 """The symbol of each norm the paper's figures show for both controllers, "symbol, label"."""
 
 
+ENTRIES: dict[str, str] = {
+    "torque_limit": r"$\pm$ torque limit",
+    "torque_norm_limit": r"$\|L\|$, torque limits",
+    "yinv_norm": r"$\|\Upsilon^{-1}\|_2$",
+    "one": "1",
+    "at_t_f": r"at $t_f$",
+    "total_K": "$K$",
+    "desired": r"desired $x_d$",
+}
+"""The legend entries that are the same in every run, by what they mark."""
+
+
 class Legend(NamedTuple):
     """The legend entries of a figure that its run decides only through its number of joints and
-    its controllers: one entry per joint k of each of :data:`SYMBOLS` ``joints``, one per controller
-    of each of :data:`NORMS` ``norms`` ("symbol, label"), the controllers' labels, and
-    ``entries`` as they are."""
+    its controllers: one entry per joint k of each of :data:`SYMBOLS` ``joints``, one for any
+    joint (k written as k) of each of ``any_joint``, one per controller of each of :data:`NORMS`
+    ``norms`` ("symbol, label"), the controllers' labels, and the :data:`ENTRIES` ``entries``."""
 
     joints: tuple[str, ...] = ()
+    any_joint: tuple[str, ...] = ()
     norms: tuple[str, ...] = ()
     entries: tuple[str, ...] = ()
 
 
 LEGENDS: dict[str, Legend] = {
-    "figure2": Legend(("q_des", "e"), ("e_norm",), (r"$\dot\theta_{d,k}$",)),
-    "figure3": Legend(("tau", "u", "N"), ("ev_norm",), (r"$\dot\theta_k$", r"$\pm$ torque limit")),
+    "figure2": Legend(joints=("q_des", "e"), any_joint=("v_des",), norms=("e_norm",)),
+    "figure3": Legend(joints=("tau", "u", "N"), any_joint=("v",), norms=("ev_norm",), entries=("torque_limit",)),
     "figure4": Legend(
-        ("u", "quasi_kinetic_energy"),
-        ("kinetic_energy",),
-        (r"$\|\Upsilon^{-1}\|_2$", "1", "$v_{k}$", r"at $t_f$", "$K$"),
+        joints=("u", "quasi_kinetic_energy"),
+        any_joint=("v_cl",),
+        norms=("kinetic_energy",),
+        entries=("yinv_norm", "one", "at_t_f", "total_K"),
     ),
-    "comparison": Legend(entries=(r"$\|L\|$, torque limits",)),
-    "taskspace": Legend(entries=(r"desired $x_d$",)),
+    "comparison": Legend(entries=("torque_norm_limit",)),
+    "taskspace": Legend(entries=("desired",)),
 }
 """The legends of each figure of a run with both of the paper's controllers, as far as they are known
 before the results come (:func:`typeset_ahead`): the figure functions draw their entries from
-:data:`SYMBOLS` and :data:`NORMS`."""
+:data:`SYMBOLS`, :data:`NORMS` and :data:`ENTRIES`."""
+
+
+def _any_joint(key: str) -> str:
+    """The legend entry of :data:`SYMBOLS` ``key`` for any joint, k written as k (e.g. θ̇_k)."""
+    return f"${SYMBOLS[key].format(k='k')}$"
 
 
 # --- data ---------------------------------------------------------------------------------------
@@ -476,7 +495,7 @@ def _limits(ax: Axes, limit: np.ndarray | None, colors: list[str]) -> list[Line2
         if np.isfinite(value):
             for sign in (1.0, -1.0):
                 ax.axhline(sign * value, color=colors[k], **LIMIT_STYLE, gid="limit")
-    return [_proxy(ax, r"$\pm$ torque limit", **LIMIT_STYLE)]
+    return [_proxy(ax, ENTRIES["torque_limit"], **LIMIT_STYLE)]
 
 
 def _look(r: SimulationResult, paper_index: int) -> dict:
@@ -563,7 +582,7 @@ def figure2(
     _time_axes(a, pa, t_f)
     solid = _joint_series(a, ref.t, theta_d, theta_label)
     _joint_series(a, ref.t, ref.v_des, SYMBOLS["v_des"], {"linestyle": "--"})
-    _legend(a, [*solid, _proxy(a, r"$\dot\theta_{d,k}$", linestyle="--")])
+    _legend(a, [*solid, _proxy(a, _any_joint("v_des"), linestyle="--")])
 
     if gvc is not None and classical is not None:
         b.sharey(c)  # before drawing: the shared autoscale holds both controllers' errors
@@ -629,7 +648,7 @@ def figure3(
     _time_axes(c, pc, t_f)
     solid = _joint_series(c, gvc.t, gvc.u, SYMBOLS["u"], {"linewidth": 1.8})
     _joint_series(c, gvc.t, gvc.v, SYMBOLS["v"], {"linestyle": ":", "linewidth": 1.4})
-    _legend(c, [*solid, _proxy(c, r"$\dot\theta_k$", linestyle=":", linewidth=1.4)])
+    _legend(c, [*solid, _proxy(c, _any_joint("v"), linestyle=":", linewidth=1.4)])
 
     _time_axes(d, pd, t_f)
     _joint_series(d, gvc.t, gvc.N, SYMBOLS["N"])
@@ -660,8 +679,8 @@ def figure4(
     pa, pb, pc, pd = PANELS["figure4"]
     if gvc is not None and has_gvc:
         _time_axes(a, pa, t_f)
-        _series(a, gvc.t, gvc.yinv_norm, **{**_look(gvc, 0), "label": r"$\|\Upsilon^{-1}\|_2$"})
-        a.axhline(1.0, color="k", linewidth=1.0, linestyle="-.", label="1", gid="one")
+        _series(a, gvc.t, gvc.yinv_norm, **{**_look(gvc, 0), "label": ENTRIES["yinv_norm"]})
+        a.axhline(1.0, color="k", linewidth=1.0, linestyle="-.", label=ENTRIES["one"], gid="one")
         a.set_ylim(bottom=min(0.9, float(np.nanmin(gvc.yinv_norm)) - 0.05))
         _legend(a)
     else:
@@ -688,16 +707,16 @@ def figure4(
             )
             if i_f is not None:
                 b.plot(r.e[i_f, k], y[i_f, k], "o", color=colors[k], markersize=4, gid="t_f")
-        any_joint = f"${SYMBOLS[sym].format(k='k')}$"
-        handles += lines if not handles else [_proxy(b, any_joint, linestyle=line_style, linewidth=1.5)]
+        handles += lines if not handles else [_proxy(b, _any_joint(sym), linestyle=line_style, linewidth=1.5)]
     if t_f is not None:
-        handles.append(b.plot([], [], "o", color="0.3", markersize=4, label=r"at $t_f$", gid="legend")[0])
+        handles.append(b.plot([], [], "o", color="0.3", markersize=4, label=ENTRIES["at_t_f"], gid="legend")[0])
     _legend(b, handles)
 
     if gvc is not None and has_gvc:
         _time_axes(c, pc, t_f)
         _joint_series(c, gvc.t, gvc.quasi_kinetic_energy, SYMBOLS["quasi_kinetic_energy"])
-        _series(c, gvc.t, gvc.quasi_kinetic_energy.sum(axis=1), color="k", linewidth=2.2, label="$K$", gid="total")
+        total = gvc.quasi_kinetic_energy.sum(axis=1)
+        _series(c, gvc.t, total, color="k", linewidth=2.2, label=ENTRIES["total_K"], gid="total")
         _legend(c)
     else:
         _missing(c, r"(c) kinetic energy $\frac{1}{2}N_k u_k^2$, GVC", "GVC")
@@ -741,7 +760,7 @@ def comparison(
     limit = torque_limit(runs, runs[0].tau.shape[1])
     if limit is not None and np.all(np.isfinite(limit)):
         d.axhline(
-            float(np.linalg.norm(limit)), color="0.3", **LIMIT_STYLE, gid="limit", label=r"$\|L\|$, torque limits"
+            float(np.linalg.norm(limit)), color="0.3", **LIMIT_STYLE, gid="limit", label=ENTRIES["torque_norm_limit"]
         )
     for ax in (a, b, c, d):
         _legend(ax)
@@ -774,7 +793,7 @@ def taskspace(
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(True, alpha=0.3)
         keep = decimate_path(x_des[:, i], x_des[:, j])
-        ax.plot(x_des[keep, i], x_des[keep, j], color="black", linewidth=2.4, label=r"desired $x_d$")
+        ax.plot(x_des[keep, i], x_des[keep, j], color="black", linewidth=2.4, label=ENTRIES["desired"])
     _time_axes(d, pd, t_f, log=True)
     for index, (name, r) in enumerate(results.items()):
         if r.x is None:
@@ -1033,7 +1052,7 @@ def legend_texts(joints: int, controllers: Sequence[str]) -> set[str]:
         legend, shown = LEGENDS[name], paper if name in PAPER_FIGURES else labels
         texts |= {f"${SYMBOLS[key].format(k=k)}$" for key in legend.joints for k in range(1, joints + 1)}
         texts |= {f"{NORMS[key]}, {label}" for key in legend.norms for label in shown}
-        texts |= {*legend.entries, *shown}
+        texts |= {_any_joint(key) for key in legend.any_joint} | {ENTRIES[key] for key in legend.entries} | set(shown)
     return texts
 
 
@@ -1077,6 +1096,7 @@ def keep_formulas(size: int = FORMULAS_KEPT) -> None:
 
 
 __all__ = [
+    "ENTRIES",
     "FORMATS",
     "LEGENDS",
     "MAX_POINTS",

@@ -155,7 +155,7 @@ PANELS: dict[str, tuple[Panel, Panel, Panel, Panel]] = {
 texts that do not depend on the run, so a process can typeset them before the results come
 (:func:`typeset_ahead`)."""
 
-SYMBOLS: dict[str, str] = {
+JOINT_SYMBOLS: dict[str, str] = {
     "q_des": r"\theta_{{d,{k}}}",
     "q_travelled": r"\theta_{{d,{k}}} - \theta_{{d,{k}}}(0)",
     "v_des": r"\dot\theta_{{d,{k}}}",
@@ -194,7 +194,7 @@ ENTRIES: dict[str, str] = {
 
 class Legend(NamedTuple):
     """The legend entries of a figure that its run decides only through its number of joints and
-    its controllers: one entry per joint k of each of :data:`SYMBOLS` ``joints``, one for any
+    its controllers: one entry per joint k of each of :data:`JOINT_SYMBOLS` ``joints``, one for any
     joint (k written as k) of each of ``any_joint``, one per controller of each of :data:`NORMS`
     ``norms`` ("symbol, label"), the controllers' labels, and the :data:`ENTRIES` ``entries``."""
 
@@ -218,12 +218,13 @@ LEGENDS: dict[str, Legend] = {
 }
 """The legends of each figure of a run with both of the paper's controllers, as far as they are known
 before the results come (:func:`typeset_ahead`): the figure functions draw their entries from
-:data:`SYMBOLS`, :data:`NORMS` and :data:`ENTRIES`."""
+:data:`JOINT_SYMBOLS`, :data:`NORMS` and :data:`ENTRIES`."""
 
 
-def _any_joint(key: str) -> str:
-    """The legend entry of :data:`SYMBOLS` ``key`` for any joint, k written as k (e.g. θ̇_k)."""
-    return f"${SYMBOLS[key].format(k='k')}$"
+def joint_entry(key: str, k: int | str) -> str:
+    """The legend entry of :data:`JOINT_SYMBOLS` ``key`` for joint ``k`` (1, 2, ...; "k" for any
+    joint), e.g. ``$\\tau_{2}$``."""
+    return f"${JOINT_SYMBOLS[key].format(k=k)}$"
 
 
 # --- data ---------------------------------------------------------------------------------------
@@ -477,12 +478,10 @@ def _joint_series(
     ax: Axes, t: np.ndarray, y: np.ndarray, symbol: str, style: dict | None = None, label: bool = True
 ) -> list[Line2D]:
     """One line per joint k of ``y`` (rows = steps), in its joint colour, labelled
-    ``symbol.format(k=k)`` (mathtext)."""
+    :func:`joint_entry` of ``symbol`` (a key of :data:`JOINT_SYMBOLS`)."""
     colors = joint_colors(y.shape[1])
     return [
-        _series(
-            ax, t, y[:, k], color=colors[k], label=f"${symbol.format(k=k + 1)}$" if label else None, **(style or {})
-        )
+        _series(ax, t, y[:, k], color=colors[k], label=joint_entry(symbol, k + 1) if label else None, **(style or {}))
         for k in range(y.shape[1])
     ]
 
@@ -571,18 +570,18 @@ def figure2(
     title = _title("Figure 2: trajectories and joint position errors", label, _conditions(conditions, gvc, classical))
     fig, (a, b, c, d) = _new_figure(title, fig)
     n = ref.v_des.shape[1]
-    theta_d, theta_label = ref.q_des, SYMBOLS["q_des"]
+    theta_d, theta_label = ref.q_des, "q_des"
     if ref.q_des.shape[1] != n:  # continuous joints (cos, sin): show the joint angle travelled instead
         from scipy.integrate import cumulative_trapezoid  # here: scipy.integrate takes 0.4 s to import
 
         theta_d = cumulative_trapezoid(ref.v_des, ref.t, axis=0, initial=0.0)
-        theta_label = SYMBOLS["q_travelled"]
+        theta_label = "q_travelled"
 
     pa, pb, pc, pd = PANELS["figure2"]
     _time_axes(a, pa, t_f)
     solid = _joint_series(a, ref.t, theta_d, theta_label)
-    _joint_series(a, ref.t, ref.v_des, SYMBOLS["v_des"], {"linestyle": "--"})
-    _legend(a, [*solid, _proxy(a, _any_joint("v_des"), linestyle="--")])
+    _joint_series(a, ref.t, ref.v_des, "v_des", {"linestyle": "--"})
+    _legend(a, [*solid, _proxy(a, joint_entry("v_des", "k"), linestyle="--")])
 
     if gvc is not None and classical is not None:
         b.sharey(c)  # before drawing: the shared autoscale holds both controllers' errors
@@ -591,7 +590,7 @@ def figure2(
             _missing(ax, panel.title, what)
             continue
         _time_axes(ax, panel, t_f)
-        _joint_series(ax, r.t, r.e, SYMBOLS["e"])
+        _joint_series(ax, r.t, r.e, "e")
         ax.axhline(0.0, color="0.6", linewidth=0.8, gid="zero")
         _legend(ax)
 
@@ -627,10 +626,10 @@ def figure3(
     _time_axes(b, pb._replace(title=f"{pb.title}, {which[gvc is not None, classical is not None]}"), t_f)
     handles = []
     if gvc is not None:
-        handles += _joint_series(b, gvc.t, gvc.tau, SYMBOLS["tau"], {"linewidth": 1.6})
+        handles += _joint_series(b, gvc.t, gvc.tau, "tau", {"linewidth": 1.6})
     if classical is not None:
         style_cl = {"linestyle": "--", "linewidth": 0.9} if gvc is not None else {"linestyle": "--"}
-        lines = _joint_series(b, classical.t, classical.tau, SYMBOLS["tau_cl"], style_cl, label=gvc is None)
+        lines = _joint_series(b, classical.t, classical.tau, "tau_cl", style_cl, label=gvc is None)
         if gvc is None:
             handles += lines
     if gvc is not None and classical is not None:
@@ -646,12 +645,12 @@ def figure3(
         _missing(d, "(d) elements of N, GVC", "GVC")
         return _finish(fig)
     _time_axes(c, pc, t_f)
-    solid = _joint_series(c, gvc.t, gvc.u, SYMBOLS["u"], {"linewidth": 1.8})
-    _joint_series(c, gvc.t, gvc.v, SYMBOLS["v"], {"linestyle": ":", "linewidth": 1.4})
-    _legend(c, [*solid, _proxy(c, _any_joint("v"), linestyle=":", linewidth=1.4)])
+    solid = _joint_series(c, gvc.t, gvc.u, "u", {"linewidth": 1.8})
+    _joint_series(c, gvc.t, gvc.v, "v", {"linestyle": ":", "linewidth": 1.4})
+    _legend(c, [*solid, _proxy(c, joint_entry("v", "k"), linestyle=":", linewidth=1.4)])
 
     _time_axes(d, pd, t_f)
-    _joint_series(d, gvc.t, gvc.N, SYMBOLS["N"])
+    _joint_series(d, gvc.t, gvc.N, "N")
     _legend(d)
     return _finish(fig)
 
@@ -703,18 +702,18 @@ def figure4(
                 color=colors[k],
                 linestyle=line_style,
                 linewidth=1.5,
-                label=f"${SYMBOLS[sym].format(k=k + 1)}$",
+                label=joint_entry(sym, k + 1),
             )
             if i_f is not None:
                 b.plot(r.e[i_f, k], y[i_f, k], "o", color=colors[k], markersize=4, gid="t_f")
-        handles += lines if not handles else [_proxy(b, _any_joint(sym), linestyle=line_style, linewidth=1.5)]
+        handles += lines if not handles else [_proxy(b, joint_entry(sym, "k"), linestyle=line_style, linewidth=1.5)]
     if t_f is not None:
         handles.append(b.plot([], [], "o", color="0.3", markersize=4, label=ENTRIES["at_t_f"], gid="legend")[0])
     _legend(b, handles)
 
     if gvc is not None and has_gvc:
         _time_axes(c, pc, t_f)
-        _joint_series(c, gvc.t, gvc.quasi_kinetic_energy, SYMBOLS["quasi_kinetic_energy"])
+        _joint_series(c, gvc.t, gvc.quasi_kinetic_energy, "quasi_kinetic_energy")
         total = gvc.quasi_kinetic_energy.sum(axis=1)
         _series(c, gvc.t, total, color="k", linewidth=2.2, label=ENTRIES["total_K"], gid="total")
         _legend(c)
@@ -1050,9 +1049,10 @@ def legend_texts(joints: int, controllers: Sequence[str]) -> set[str]:
     texts: set[str] = set()
     for name in (*figure_names(dict.fromkeys(controllers)), "taskspace"):
         legend, shown = LEGENDS[name], paper if name in PAPER_FIGURES else labels
-        texts |= {f"${SYMBOLS[key].format(k=k)}$" for key in legend.joints for k in range(1, joints + 1)}
+        texts |= {joint_entry(key, k) for key in legend.joints for k in range(1, joints + 1)}
         texts |= {f"{NORMS[key]}, {label}" for key in legend.norms for label in shown}
-        texts |= {_any_joint(key) for key in legend.any_joint} | {ENTRIES[key] for key in legend.entries} | set(shown)
+        texts |= {joint_entry(key, "k") for key in legend.any_joint} | {ENTRIES[key] for key in legend.entries}
+        texts |= set(shown)
     return texts
 
 
@@ -1098,11 +1098,11 @@ def keep_formulas(size: int = FORMULAS_KEPT) -> None:
 __all__ = [
     "ENTRIES",
     "FORMATS",
+    "JOINT_SYMBOLS",
     "LEGENDS",
     "MAX_POINTS",
     "NORMS",
     "PANELS",
-    "SYMBOLS",
     "Legend",
     "Panel",
     "blank",
@@ -1116,6 +1116,7 @@ __all__ = [
     "figures",
     "infer_t_f",
     "joint_colors",
+    "joint_entry",
     "keep_formulas",
     "legend_texts",
     "math_label",

@@ -45,7 +45,8 @@ import functools
 import math
 import re
 import textwrap
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -68,8 +69,11 @@ from .result import SimulationResult
 
 FORMATS = ("png", "pdf", "svg")
 FIGSIZE = (12.0, 9.0)
-"""Inches; at DPI this is 1440 x 1080 pixels."""
-DPI = 120
+"""Inches; at DPI this is 1200 x 900 pixels."""
+DPI = 100
+"""matplotlib's own default. A PNG's cost (drawing and encoding) grows with its pixels: at 120
+dpi the five figures of the paper run took a fifth more CPU. Vector formats (``--format svg``,
+``pdf``) are for print."""
 MAX_POINTS = 4000
 """At most this many points are drawn per curve (:func:`decimate`); shorter series are drawn whole."""
 LEGEND_ROWS = 16
@@ -928,15 +932,16 @@ def place(fig: Figure) -> bool:
     left, right, top, bottom = np.zeros(ncols), np.zeros(ncols), np.zeros(nrows), np.zeros(nrows)
     held = [ax for ax in fig.axes if _hold_title(ax)]
     lift: dict[Axes, float] = {}
-    for ax, (r, c) in zip(fig.axes, at, strict=True):
-        box, outer = ax.get_window_extent(renderer), ax.get_tightbbox(renderer, bbox_extra_artists=_unclipped(ax))
-        if outer is None:
-            continue
-        lift[ax] = _title_lift(ax, renderer) if ax in held else 0.0
-        if lift[ax]:
-            outer = Bbox.union([outer, ax.title.get_window_extent(renderer).translated(0.0, lift[ax])])
-        left[c], right[c] = max(left[c], box.x0 - outer.x0), max(right[c], outer.x1 - box.x1)
-        top[r], bottom[r] = max(top[r], outer.y1 - box.y1), max(bottom[r], box.y0 - outer.y0)
+    with _ticks_once(fig):
+        for ax, (r, c) in zip(fig.axes, at, strict=True):
+            box, outer = ax.get_window_extent(renderer), ax.get_tightbbox(renderer, bbox_extra_artists=_unclipped(ax))
+            if outer is None:
+                continue
+            lift[ax] = _title_lift(ax, renderer) if ax in held else 0.0
+            if lift[ax]:
+                outer = Bbox.union([outer, ax.title.get_window_extent(renderer).translated(0.0, lift[ax])])
+            left[c], right[c] = max(left[c], box.x0 - outer.x0), max(right[c], outer.x1 - box.x1)
+            top[r], bottom[r] = max(top[r], outer.y1 - box.y1), max(bottom[r], box.y0 - outer.y0)
     title = next((t for t in fig.texts if fig.get_suptitle() and t.get_text() == fig.get_suptitle()), None)
     head = pad
     if title is not None:
@@ -957,6 +962,23 @@ def place(fig: Figure) -> bool:
         if lift.get(ax):
             ax.title.set_y(1.0 + lift[ax] / h)
     return True
+
+
+@contextmanager
+def _ticks_once(fig: Figure) -> Iterator[None]:
+    """While ``fig`` is measured (nothing moves), each axis works out its ticks once.
+    matplotlib's ``Axis._update_ticks`` (locator, formatter, every tick's position and text) is
+    otherwise run again for each spine's extent (its tick marks) and for the axis label's
+    position: five times an axis, an eighth of a figure's cost. The ticks depend only on the
+    view limits and the panel's size, which the measurement leaves alone."""
+    axes = [axis for ax in fig.axes for axis in ax._axis_map.values()]  # type: ignore[attr-defined]
+    for axis in axes:
+        axis._update_ticks = functools.cache(axis._update_ticks)  # type: ignore[method-assign]
+    try:
+        yield
+    finally:
+        for axis in axes:
+            del axis._update_ticks
 
 
 def _unclipped(ax: Axes) -> list:

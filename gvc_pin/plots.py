@@ -50,6 +50,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, NamedTuple
 
+import matplotlib
 import numpy as np
 from matplotlib import colormaps, rc_context, rcParams
 from matplotlib.axes import Axes
@@ -62,6 +63,8 @@ from matplotlib.lines import Line2D
 from matplotlib.text import Text
 from matplotlib.ticker import AutoLocator, FuncFormatter, MaxNLocator, NullLocator
 from matplotlib.transforms import Bbox
+from PIL import Image
+from PIL.PngImagePlugin import PngInfo
 
 from .controllers import PAPER_CONTROLLERS, style
 from .figureset import PAPER_FIGURES, figure_names
@@ -966,19 +969,43 @@ def place(fig: Figure) -> bool:
 
 @contextmanager
 def _ticks_once(fig: Figure) -> Iterator[None]:
-    """While ``fig`` is measured (nothing moves), each axis works out its ticks once.
+    """While ``fig`` is measured or drawn, each axis works out its ticks, and the extents of
+    their labels, once for as long as its view limits and its panel's place stay as they are.
     matplotlib's ``Axis._update_ticks`` (locator, formatter, every tick's position and text) is
     otherwise run again for each spine's extent (its tick marks) and for the axis label's
-    position: five times an axis, an eighth of a figure's cost. The ticks depend only on the
-    view limits and the panel's size, which the measurement leaves alone."""
-    axes = [axis for ax in fig.axes for axis in ax._axis_map.values()]  # type: ignore[attr-defined]
-    for axis in axes:
-        axis._update_ticks = functools.cache(axis._update_ticks)  # type: ignore[method-assign]
+    position, five times an axis in a measurement and twice in a draw, and the labels' extents
+    twice in each: a fifth of a figure's cost. Limits that change in between (an equal aspect
+    applied at draw time) are seen, and the ticks worked out again."""
+    axes = [(ax, axis) for ax in fig.axes for axis in ax._axis_map.values()]  # type: ignore[attr-defined]
+    for ax, axis in axes:
+        state = functools.partial(_tick_state, ax, axis)
+        ticks = _while_same(axis._update_ticks, state)
+        boxes = _while_same(axis._get_ticklabel_bboxes, state)
+        axis._update_ticks, axis._get_ticklabel_bboxes = ticks, boxes
     try:
         yield
     finally:
-        for axis in axes:
-            del axis._update_ticks
+        for _, axis in axes:
+            del axis._update_ticks, axis._get_ticklabel_bboxes
+
+
+def _tick_state(ax: Axes, axis) -> tuple:
+    """What an axis's ticks and their labels' extents depend on: its view limits and its panel's
+    place in the figure (its length and where it is)."""
+    return (*axis.get_view_interval(), *ax.bbox.bounds)
+
+
+def _while_same(compute: Callable[..., Any], state: Callable[[], tuple]) -> Callable[..., Any]:
+    """``compute`` called again only when its arguments (by identity) or ``state()`` change."""
+    last: list = [None, None]
+
+    def call(*args):
+        key = (state(), *map(id, args))
+        if last[0] != key:
+            last[0], last[1] = key, compute(*args)
+        return last[1]
+
+    return call
 
 
 def _unclipped(ax: Axes) -> list:
@@ -1048,17 +1075,35 @@ def write_figure(fig: Figure, path: Path, fmt: str = "png", dpi: float | None = 
     """Write ``fig`` to ``path``, drawn once: a grid of panels laid out by :func:`place` (one
     measurement of the texts), any other figure by its layout engine, once; then the engine is
     removed (:func:`_drop_layout_engine`), so ``savefig`` draws the figure once, not twice.
-    PNGs are compressed lightly (zlib level 1): a fifth of the encoding time for files about a
-    third larger."""
+    Ticks are worked out once a draw (:func:`_ticks_once`); PNGs are written by
+    :func:`write_png`."""
     if dpi is not None and dpi != fig.dpi:
         fig.set_dpi(dpi)
     engine = fig.get_layout_engine()
     if engine is not None and not (isinstance(engine, ConstrainedLayoutEngine) and place(fig)):
         engine.execute(fig)
         _drop_layout_engine(fig)
-    options: dict[str, Any] = {"pil_kwargs": {"compress_level": 1}} if fmt == "png" else {}
-    fig.savefig(path, format=fmt, **options)
+    with _ticks_once(fig):
+        if fmt == "png":
+            write_png(fig, path)
+        else:
+            fig.savefig(path, format=fmt)
     return path
+
+
+def write_png(fig: Figure, path: Path) -> None:
+    """Draw ``fig`` with Agg and write it as PNG, as ``savefig`` does (its metadata and
+    resolution), compressed lightly (zlib level 1: a fifth of the encoding time for files about
+    a third larger) and without the alpha channel when every pixel is opaque (as every figure
+    of this package is): Pillow filters and compresses a quarter fewer bytes, a third of the
+    encoding time."""
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    canvas.draw()
+    rgba = np.asarray(canvas.buffer_rgba())
+    image = Image.fromarray(rgba[..., :3] if rgba[..., 3].min() == 255 else rgba)
+    info = PngInfo()
+    info.add_text("Software", f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/")
+    image.save(path, format="png", compress_level=1, dpi=(fig.dpi, fig.dpi), pnginfo=info)
 
 
 def legend_texts(joints: int, controllers: Sequence[str]) -> set[str]:
@@ -1149,4 +1194,5 @@ __all__ = [
     "torque_limit",
     "typeset_ahead",
     "write_figure",
+    "write_png",
 ]

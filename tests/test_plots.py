@@ -803,3 +803,99 @@ def test_a_worker_that_fails_raises_its_error_here_and_cancel_stops_the_others(t
     started = time.monotonic()
     pending.cancel()
     assert time.monotonic() - started < 30 and not multiprocessing.active_children()
+
+
+def _pixels(fig) -> np.ndarray:
+    return np.asarray(fig.canvas.buffer_rgba()).copy()
+
+
+def _counting_ticks(monkeypatch) -> dict:
+    """Count the calls of matplotlib's own ``Axis._update_ticks``, per axis."""
+    from matplotlib.axis import Axis
+
+    calls: dict = {}
+    own = Axis._update_ticks
+
+    def counted(self):
+        calls[self] = calls.get(self, 0) + 1
+        return own(self)
+
+    monkeypatch.setattr(Axis, "_update_ticks", counted)
+    return calls
+
+
+@pytest.mark.parametrize("name", ["figure2", "figure3", "figure4", "comparison", "taskspace"])
+def test_ticks_worked_out_once_a_draw_are_the_pixels_matplotlib_draws(paper, monkeypatch, name):
+    """plots._ticks_once: drawn with each axis's ticks worked out once, every figure of the paper
+    run (the task-space figure's equal aspect included) has the pixels of matplotlib's own draw,
+    which works them out twice an axis."""
+    calls = _counting_ticks(monkeypatch)
+    drawn = []
+    for once in (False, True):
+        (fig,) = plots.figures(paper[1], t_f=1.0, names=(name,)).values()
+        assert plots.place(fig)
+        calls.clear()
+        if once:
+            with plots._ticks_once(fig):
+                fig.canvas.draw()
+        else:
+            fig.canvas.draw()
+        axes = [axis for ax in fig.axes for axis in (ax.xaxis, ax.yaxis)]
+        drawn.append((_pixels(fig), [calls.get(axis, 0) for axis in axes]))
+    (plain, plain_calls), (once, once_calls) = drawn
+    assert np.array_equal(plain, once)
+    assert min(plain_calls) >= 2  # matplotlib's own: for the ticks and again for the label's place
+    assert once_calls == [1] * len(once_calls)
+
+
+def test_ticks_once_works_the_ticks_out_again_when_the_limits_or_the_panel_move():
+    """Within plots._ticks_once an axis's ticks are those of its limits and its panel's place
+    at the time: moved limits, or a panel moved or resized (as plots.place does), give the
+    ticks and label extents matplotlib gives them without it."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(4.0, 3.0), dpi=plots.DPI)
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    ax.plot([0.0, 1.0], [0.0, 1.0])
+    renderer = fig.canvas.get_renderer()
+    start = (tuple(ax.get_ylim()), tuple(ax.get_position().bounds))
+    states = [start, ((0.0, 1000.0), start[1]), ((0.0, 1000.0), (0.5, 0.5, 0.4, 0.1))]
+
+    def seen(limits, place):
+        ax.set_ylim(*limits)
+        ax.set_position(place)
+        ticks = ax.yaxis._update_ticks()
+        boxes, _ = ax.yaxis._get_ticklabel_bboxes(ticks, renderer)
+        return [t.get_loc() for t in ticks], [b.bounds for b in boxes]
+
+    with plots._ticks_once(fig):
+        once = [seen(*state) for state in states]
+    own = [seen(*state) for state in states]
+    assert once == own
+    assert once[0][0] != once[1][0] != once[2][0]  # each move changed the ticks
+
+
+@pytest.mark.parametrize("transparent", [False, True])
+def test_write_png_writes_the_pixels_of_savefig_without_the_alpha_of_an_opaque_figure(paper, tmp_path, transparent):
+    """plots.write_png writes what matplotlib's savefig writes, with its resolution: an opaque
+    figure (every figure here) as RGB, one that is not as RGBA."""
+    from PIL import Image
+
+    paths = []
+    for writer in ("write_png", "savefig"):
+        (fig,) = plots.figures(paper[1], t_f=1.0, names=("figure2",)).values()
+        plots.place(fig)
+        if transparent:
+            fig.patch.set_alpha(0.0)
+        path = tmp_path / f"{writer}.png"
+        plots.write_png(fig, path) if writer == "write_png" else fig.savefig(path)
+        paths.append(path)
+    ours, theirs = (Image.open(p) for p in paths)
+    assert ours.size == theirs.size == (round(plots.FIGSIZE[0] * plots.DPI), round(plots.FIGSIZE[1] * plots.DPI))
+    assert ours.info["dpi"] == pytest.approx(theirs.info["dpi"])
+    rgba = np.asarray(theirs.convert("RGBA"))
+    assert (rgba[..., 3] == 255).all() != transparent
+    assert ours.mode == ("RGBA" if transparent else "RGB")
+    assert np.array_equal(np.asarray(ours), rgba if transparent else rgba[..., :3])

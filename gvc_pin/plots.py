@@ -1100,7 +1100,9 @@ def write_png(fig: Figure, path: Path) -> None:
     canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
     canvas.draw()
     rgba = np.asarray(canvas.buffer_rgba())
-    image = Image.fromarray(rgba[..., :3] if rgba[..., 3].min() == 255 else rgba)
+    image = Image.frombuffer("RGBA", (rgba.shape[1], rgba.shape[0]), rgba, "raw", "RGBA", 0, 1)
+    if rgba[..., 3].min() == 255:
+        image = image.convert("RGB")  # Pillow's own: a third of the time of a copy from numpy's strided view
     info = PngInfo()
     info.add_text("Software", f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/")
     image.save(path, format="png", compress_level=1, dpi=(fig.dpi, fig.dpi), pnginfo=info)

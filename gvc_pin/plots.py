@@ -973,8 +973,8 @@ def _ticks_once(fig: Figure) -> Iterator[None]:
     their labels, once for as long as its view limits and its panel's place stay as they are.
     matplotlib's ``Axis._update_ticks`` (locator, formatter, every tick's position and text) is
     otherwise run again for each spine's extent (its tick marks) and for the axis label's
-    position, five times an axis in a measurement and twice in a draw, and the labels' extents
-    twice in each: a fifth of a figure's cost. Limits that change in between (an equal aspect
+    position, five times an axis in a measurement and three times in a draw, and the labels'
+    extents twice in each: about a sixth of a figure's cost. Limits that change in between (an equal aspect
     applied at draw time) are seen, and the ticks worked out again."""
     axes = [(ax, axis) for ax in fig.axes for axis in ax._axis_map.values()]  # type: ignore[attr-defined]
     for ax, axis in axes:

@@ -54,6 +54,7 @@ import matplotlib
 import numpy as np
 from matplotlib import colormaps, rc_context, rcParams
 from matplotlib.axes import Axes
+from matplotlib.axis import Axis
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.cbook import is_math_text
 from matplotlib.colors import to_hex
@@ -974,8 +975,9 @@ def _ticks_once(fig: Figure) -> Iterator[None]:
     matplotlib's ``Axis._update_ticks`` (locator, formatter, every tick's position and text) is
     otherwise run again for each spine's extent (its tick marks) and for the axis label's
     position, five times an axis in a measurement and three times in a draw, and the labels'
-    extents twice in each: about a sixth of a figure's cost. Limits that change in between (an equal aspect
-    applied at draw time) are seen, and the ticks worked out again."""
+    extents twice in each: about a sixth of a figure's cost. Limits or a panel that move in
+    between (a layout engine's passes, a caller's change) are seen, and the ticks worked out
+    again."""
     axes = [(ax, axis) for ax in fig.axes for axis in ax._axis_map.values()]  # type: ignore[attr-defined]
     for ax, axis in axes:
         state = functools.partial(_tick_state, ax, axis)
@@ -989,7 +991,7 @@ def _ticks_once(fig: Figure) -> Iterator[None]:
             del axis._update_ticks, axis._get_ticklabel_bboxes
 
 
-def _tick_state(ax: Axes, axis) -> tuple:
+def _tick_state(ax: Axes, axis: Axis) -> tuple:
     """What an axis's ticks and their labels' extents depend on: its view limits and its panel's
     place in the figure (its length and where it is)."""
     return (*axis.get_view_interval(), *ax.bbox.bounds)

@@ -877,6 +877,27 @@ def test_ticks_once_works_the_ticks_out_again_when_the_limits_or_the_panel_move(
     assert once[0][0] != once[1][0] != once[2][0]  # each move changed the ticks
 
 
+def test_ticks_once_within_another_draws_the_same_and_leaves_matplotlibs_own_methods(paper):
+    """A _ticks_once within another (plots.place inside a caller's) leaves the axes to the outer
+    one: the pixels are those of place and a draw each in its own, and when it ends every axis
+    has matplotlib's own methods again."""
+    drawn = []
+    for nested in (False, True):
+        (fig,) = plots.figures(paper[1], t_f=1.0, names=("figure2",)).values()
+        if nested:  # plots.place works within its own _ticks_once
+            with plots._ticks_once(fig):
+                plots.place(fig)
+                fig.canvas.draw()
+        else:
+            plots.place(fig)
+            with plots._ticks_once(fig):
+                fig.canvas.draw()
+        drawn.append(_pixels(fig))
+        axes = [axis for ax in fig.axes for axis in (ax.xaxis, ax.yaxis)]
+        assert not any({"_update_ticks", "_get_ticklabel_bboxes"} & set(vars(axis)) for axis in axes)
+    assert np.array_equal(*drawn)
+
+
 @pytest.mark.parametrize("transparent", [False, True])
 def test_write_png_writes_the_pixels_of_savefig_without_the_alpha_of_an_opaque_figure(paper, tmp_path, transparent):
     """plots.write_png writes what matplotlib's savefig writes, with its resolution: an opaque

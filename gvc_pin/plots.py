@@ -978,8 +978,12 @@ def _ticks_once(fig: Figure) -> Iterator[None]:
     extents twice in each: about a sixth of a figure's cost. Limits or a panel that move in
     between (a layout engine's passes, a caller's change) are seen, and the ticks worked out
     again. Within another ``_ticks_once`` of the same figure it leaves the axes to that one."""
-    axes = [(ax, axis) for ax in fig.axes for axis in ax._axis_map.values()]  # type: ignore[attr-defined]
-    axes = [(ax, axis) for ax, axis in axes if "_update_ticks" not in vars(axis)]
+    axes = [
+        (ax, axis)
+        for ax in fig.axes
+        for axis in ax._axis_map.values()  # type: ignore[attr-defined]
+        if "_update_ticks" not in vars(axis)  # not already kept by an enclosing _ticks_once
+    ]
     for ax, axis in axes:
         state = functools.partial(_tick_state, ax, axis)
         ticks = _while_same(axis._update_ticks, state)

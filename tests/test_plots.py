@@ -828,7 +828,7 @@ def _counting_ticks(monkeypatch) -> dict:
 def test_ticks_worked_out_once_a_draw_are_the_pixels_matplotlib_draws(paper, monkeypatch, name):
     """plots._ticks_once: drawn with each axis's ticks worked out once, every figure of the paper
     run (the task-space figure's equal aspect included) has the pixels of matplotlib's own draw,
-    which works them out twice an axis."""
+    which works them out at least twice an axis."""
     calls = _counting_ticks(monkeypatch)
     drawn = []
     for once in (False, True):
